@@ -1,7 +1,8 @@
-"""P1 performance benchmark (../shared/BENCHMARKS.md): the flying beam cut into N elements, Δt = 0.01, with
-reissner (EC, ED) and, in the same invocation, Exudyn and OpenSeesPy when they are installed. Up to
-``--per-step-max-n`` reissner also runs on its per-step path (rows "EC/step", "ED/step":
-``simulate(batched=False)``), so that the batched fast path is measured against it in the same run.
+"""P1 performance benchmark (benchmarks/README.md): the flying beam cut into N elements, Δt = 0.01, with every
+reissner scheme (``--schemes``, default all: EC, ED, MP midpoint, TR trapezoidal, NM Newmark, HHT, GA
+generalized-α, GV Gams-type viscosity, EM energy–momentum, ED2) and, in the same invocation, Exudyn and
+OpenSeesPy when they are installed. Up to ``--per-step-max-n`` reissner EC also runs in chunks of one step
+(row "EC/step": ``simulate(batched=False)``), so that chunking is measured against it in the same run.
 
 Every case runs in its own subprocess (so that peak RSS is the case's own), at least ``--repeat`` times;
 the table gives the median wall time per step of the step loop, Newton iterations per step, the peak
@@ -35,6 +36,19 @@ HERE = Path(__file__).resolve().parent
 DT = 0.01
 RTOL = 1e-10
 SAVE_EVERY = 10
+#: reissner schemes of the benchmark: abbreviation -> (registry name, parameters)
+SCHEMES = {
+    "EC": ("energy-conserving",),
+    "ED": ("energy-decaying", {"alpha": 0.05, "beta": 0.05}),
+    "MP": ("midpoint",),
+    "TR": ("trapezoidal",),
+    "NM": ("newmark",),
+    "HHT": ("hht", {"alpha": -0.05}),
+    "GA": ("generalized-alpha", {"rho_inf": 0.8}),
+    "GV": ("gams-viscous", {"c": 0.05}),
+    "EM": ("energy-momentum",),
+    "ED2": ("energy-decaying-2", {"alpha": 0.05, "beta": 0.05}),
+}
 
 
 # ----------------------------------------------------------------------------------------------- cases
@@ -44,13 +58,14 @@ def peak_rss_mb() -> float:
 
 def run_reissner(n: int, steps: int, scheme: str) -> dict:
     """One timed run: import, a warm-up step (measured: the first step after import), then ``steps``.
-    Scheme "EC" or "ED"; "EC/step", "ED/step": the same on the per-step path, ``simulate(batched=False)``."""
+    Scheme a key of ``SCHEMES``; "EC/step": EC in chunks of one step, ``simulate(batched=False)``."""
     t0 = time.perf_counter()
     import reissner
     from reissner.model.library import flying_beam
 
     name, _, path = scheme.partition("/")
-    integrator = reissner.EnergyConserving() if name == "EC" else reissner.EnergyDecaying(0.05, 0.05)
+    reg, *params = SCHEMES[name]
+    integrator = reissner.make_integrator(reg, **(params[0] if params else {}))
     newton = reissner.NewtonOptions(rtol=RTOL)
     batched = path != "step"
     t_import = time.perf_counter() - t0
@@ -405,8 +420,9 @@ def main(argv=None) -> int:
         "--per-step-max-n",
         type=int,
         default=100,
-        help="largest N also run on reissner's per-step path, simulate(batched=False): rows EC/step, ED/step",
+        help="largest N also run by reissner EC in chunks of one step, simulate(batched=False): row EC/step",
     )
+    ap.add_argument("--schemes", nargs="+", default=list(SCHEMES), choices=list(SCHEMES))
     ap.add_argument("--append", action="store_true", help="append the table to benchmarks/RESULTS.md")
     ap.add_argument("--case", nargs=4, metavar=("CODE", "SCHEME", "N", "STEPS"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -420,7 +436,7 @@ def main(argv=None) -> int:
         return 0
 
     peers = {} if args.no_peers else peers_available()
-    codes = [("reissner", "EC"), ("reissner", "ED")]
+    codes = [("reissner", s) for s in ["EC", *(s for s in args.schemes if s != "EC")]]
     if "exudyn" in peers:
         codes += [("exudyn", "TR"), ("exudyn", "GA")]
     if "openseespy" in peers:
@@ -432,7 +448,7 @@ def main(argv=None) -> int:
         # repetitions interleaved over the codes, so that a change of machine load hits all of them
         here = [c for c in codes if c[0] != "opensees" or n <= args.opensees_max_n]
         if n <= args.per_step_max_n:
-            here[2:2] = [("reissner", "EC/step"), ("reissner", "ED/step")]
+            here[1:1] = [("reissner", "EC/step")]
         all_runs = {c: [] for c in here}
         for _ in range(reps):
             for c in here:

@@ -1,17 +1,21 @@
 """The fast paths against their references: compiled banded LU against dense solves, and the compiled
-Newton step (numba kernel, band storage, LU inside one call) against the Python step with the numpy
-reference kernel, to 1e-12."""
+loop's step of every compiled scheme (compiled model, scheme kernels, one compiled Newton) against the
+vectorised step with the numpy reference element, to 1e-12."""
 
 import numpy as np
 import pytest
+from numba import njit
 
 import reissner
 from reissner.assembly import Assembly
-from reissner.integrators import State
+from reissner.assembly.compiled import add_beams, add_springs, begin_matrix, gather_free, residual_norms
+from reissner.integrators import State, TwoPointScheme
+from reissner.integrators.midpoint import finish_two_point, predict_two_point
 from reissner.model.library import flying_beam
 from reissner.solvers import LinearSystem
 from reissner.solvers.banded import band_index, gbtrf, gbtrs
-from reissner.solvers.fused import compiled_step
+from reissner.solvers.compiled_newton import AUX, DV, FINT, FULL, INERTIA, Q2, Q
+from reissner.solvers.driver import QN, VN, drive
 
 from conftest import paired_steps, random_model
 
@@ -56,21 +60,40 @@ def pinned_model(rng):
     return m
 
 
-@pytest.mark.parametrize(
-    "integrator", [reissner.EnergyConserving(), reissner.EnergyDecaying(alpha=0.1, beta=0.05)], ids=repr
-)
+#: Every scheme with a compiled form, with non-trivial parameters.
+COMPILED_SCHEMES = [
+    reissner.EnergyConserving(),
+    reissner.EnergyDecaying(alpha=0.1, beta=0.05),
+    reissner.Midpoint(),
+    reissner.Trapezoidal(),
+    reissner.GamsViscous(c=0.1),
+    reissner.Newmark(beta=0.3, gamma=0.6),
+    reissner.HHT(alpha=-0.1),
+    reissner.GeneralizedAlpha(rho_inf=0.6),
+]
+
+
+@pytest.mark.parametrize("integrator", COMPILED_SCHEMES, ids=repr)
 @pytest.mark.parametrize("which", ["flying", "pinned"])
 def test_compiled_step_agrees_with_python_step_and_numpy_kernel(rng, integrator, which):
+    """The compiled loop's step (compiled model, scheme kernels, one compiled Newton) against the
+    vectorised step with the numpy reference element: same iterates to round-off."""
     model = flying_beam(6) if which == "flying" else pinned_model(rng)
     fast = Assembly(model, kernel="numba")
     ref = Assembly(model, kernel="numpy")
-    assert compiled_step(fast) is not None and compiled_step(ref) is None
     q, v = model.initial_state()
     v[fast.free] = rng.normal(0, 0.5, fast.free.size)
-    for s_fast, i_fast, s_ref, i_ref in paired_steps(integrator, fast, ref, State(0.0, q, v), 0.05, 6):
+    state = State(0.0, q, v)
+    assert integrator.compiled_step(fast, integrator.init(fast, state), 0.05, reissner.NewtonOptions())
+    assert integrator.compiled_step(ref, integrator.init(ref, state), 0.05, reissner.NewtonOptions()) is None
+    state = integrator.init(ref, state)
+    for s_fast, i_fast, s_ref, i_ref in paired_steps(integrator, fast, ref, state, 0.05, 6):
         scale_q = np.abs(s_ref.q).max()
         np.testing.assert_allclose(s_fast.q, s_ref.q, rtol=0, atol=1e-12 * scale_q)
         np.testing.assert_allclose(s_fast.v, s_ref.v, rtol=0, atol=1e-10 * np.abs(s_ref.v).max())
+        if "a" in s_ref.extra:
+            a_ref = s_ref.extra["a"]
+            np.testing.assert_allclose(s_fast.extra["a"], a_ref, rtol=0, atol=1e-8 * np.abs(a_ref).max())
         np.testing.assert_allclose(
             i_fast.stress, i_ref.stress, rtol=0, atol=1e-9 * np.abs(i_ref.stress).max()
         )
@@ -93,11 +116,108 @@ def test_compiled_step_reports_newton_failure_like_the_python_step():
         assert len(err.value.info.residuals) == 2
 
 
-def test_compiled_step_is_not_used_for_changed_schemes():
-    class Changed(reissner.EnergyDecaying):
-        def dissipation_alpha(self, assembly, out):
-            return 0.0
+def test_a_subclass_that_changes_the_physics_runs_its_own_step():
+    """A subclass that does not declare a kernel of its own gets no compiled form: its overridden methods
+    are what runs (here a heavier inertia), in simulate and in step."""
 
-    assert Changed().compiled_alpha() is None
-    assert reissner.EnergyDecaying(0.1, 0.1).compiled_alpha() == 0.1
-    assert reissner.Midpoint().compiled_alpha() is None
+    class Heavier(reissner.EnergyDecaying):
+        def internal(self, assembly, qn, q, tangent):
+            f, K, out = super().internal(assembly, qn, q, tangent)
+            return 1.5 * f, (None if K is None else 1.5 * K), out
+
+    model = flying_beam(6)
+    asm = Assembly(model)
+    assert Heavier(0.1, 0.1).compiled(asm) is None
+    assert reissner.EnergyDecaying(0.1, 0.1).compiled(asm) is not None
+    kw = dict(dt=0.05, t_end=0.5)
+    heavy = reissner.simulate(model, Heavier(0.1, 0.1), **kw)
+    plain = reissner.simulate(model, reissner.EnergyDecaying(0.1, 0.1), **kw)
+    assert heavy.info["batched_steps"] == 0 and plain.info["batched_steps"] == 10
+    assert np.abs(heavy.q[-1] - plain.q[-1]).max() > 1e-3
+
+
+@pytest.mark.parametrize("integrator", COMPILED_SCHEMES, ids=repr)
+def test_chunks_of_one_step_give_the_chunked_results(integrator):
+    """The compiled loop in chunks of 256 and of 1 step (``batched=False``) is the same computation."""
+    kw = dict(dt=0.05, t_end=1.0, save_every=3)
+    a = reissner.simulate(flying_beam(6), integrator, **kw)
+    b = reissner.simulate(flying_beam(6), integrator, batched=False, **kw)
+    assert a.info["batched_steps"] == b.info["batched_steps"] == 20
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.energy_balance_residual, b.energy_balance_residual)
+
+
+# ------------------------------------------------------------------- a scheme defined in a test file
+# The θ-method Δq = Δt[(1 − θ) v_n + θ v_{n+1}], M Δv/Δt + f_int(q_n + θΔq) = f_ext(t_n + θΔt): the
+# vectorised step on TwoPointScheme's interface and three compiled kernels over the same model, Newton
+# and loop (θ = ½ is the plain mid-point rule).
+
+
+@njit(error_model="numpy")
+def _evaluate_theta(m, w, s, c, need):
+    theta = 0.5 + s.par[1]
+    dt = c[0]
+    qn, vn = s.state[QN], s.state[VN]
+    q, qt, dv, fint = w.v[Q], w.v[Q2], w.v[DV], w.v[FINT]
+    inertia, full, load = w.v[INERTIA], w.v[FULL], w.v[AUX]
+    gather_free(m, w.x, q)
+    for g in range(qn.shape[0]):
+        dv[g] = ((q[g] - qn[g]) / dt - vn[g]) / theta
+        fint[g] = 0.0
+        inertia[g] = m.pmass[g] * dv[g]
+        qt[g] = qn[g] + theta * (q[g] - qn[g])
+    mc = 1.0 / (theta * dt * dt)
+    if need:
+        begin_matrix(m, w.ab, mc)
+    on = need or not need
+    add_beams(m, w, qt, qt, 0.0, 1.0, theta, mc, dv, fint, inertia, w.el[0], w.el[3], need, on)
+    add_springs(m, w.ab, qt, qt, 0.5, 0.5, theta, fint, need)
+    for g in range(qn.shape[0]):
+        full[g] = inertia[g] / dt + fint[g] - load[g]
+    return residual_norms(m, full, w.rhs, inertia, 1.0 / dt, fint, 1.0, load, 1.0, load, 1.0)
+
+
+@njit(error_model="numpy")
+def _chunk_theta(m, w, s, c, hs, factors, cvtab, ipar, sums, counts, per_step, rec):
+    return drive(
+        predict_two_point, _evaluate_theta, finish_two_point,
+        m, w, s, c, hs, factors, cvtab, ipar, sums, counts, per_step, rec,
+    )  # fmt: skip
+
+
+class ThetaMethod(TwoPointScheme):
+    name = "theta-method"
+    kernel = _chunk_theta
+
+    def __init__(self, theta: float = 0.6):
+        self.theta = float(theta)
+        self.kinematic_beta = self.theta - 0.5  # Δq = Δt (v_m + β Δv)
+        self.load_fractions = (self.theta,)
+
+    def kernel_parameters(self) -> tuple:
+        return (0.0, self.kinematic_beta)
+
+    def internal(self, assembly, qn, q, tangent):
+        f, out = assembly.internal(qn + self.theta * (q - qn), tangent)
+        return f, (None if out.tangent is None else self.theta * out.tangent), out
+
+    def load(self, assembly, t, dt):
+        return assembly.external_force(t + self.theta * dt)
+
+    def follower_points(self, t, dt):
+        return ((t + self.theta * dt, self.theta, 1.0),)
+
+
+def test_a_scheme_defined_in_a_test_runs_through_simulate():
+    model = pinned_model(np.random.default_rng(3))
+    kw = dict(dt=0.02, t_end=0.4)
+    fast = reissner.simulate(model, ThetaMethod(0.6), **kw)
+    assert fast.info["batched_steps"] == 20
+    slow_scheme = type("ThetaVectorised", (ThetaMethod,), {})(0.6)  # a subclass declares no kernel
+    slow = reissner.simulate(model, slow_scheme, **kw)
+    assert slow.info["batched_steps"] == 0
+    np.testing.assert_allclose(fast.q, slow.q, rtol=0, atol=1e-11 * np.abs(slow.q).max())
+    # θ = ½ is the mid-point rule
+    half = reissner.simulate(model, ThetaMethod(0.5), **kw)
+    mid = reissner.simulate(model, reissner.Midpoint(), **kw)
+    np.testing.assert_allclose(half.q, mid.q, rtol=0, atol=1e-11 * np.abs(mid.q).max())

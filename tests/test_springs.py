@@ -273,27 +273,36 @@ def constrained_model_with_springs():
 
 
 @pytest.mark.parametrize(
-    "integrator", [reissner.EnergyConserving(), reissner.EnergyDecaying(0.1, 0.1)], ids=repr
+    "integrator",
+    [
+        reissner.EnergyConserving(),
+        reissner.EnergyDecaying(0.1, 0.1),
+        reissner.Midpoint(),
+        reissner.Trapezoidal(),
+        reissner.HHT(alpha=-0.1),
+    ],
+    ids=repr,
 )
 @pytest.mark.parametrize("which", ["free", "constrained"])
 def test_compiled_step_with_springs_agrees_with_the_python_step(integrator, which):
-    """The compiled step (fused.py, springs in _evaluate) against the Python step with the numpy kernel:
-    q, v, energies, work and dissipation to 1e-12, same Newton iterations. Reactions to a small fraction
+    """The compiled step (springs in the compiled model) against the Python step with the numpy kernel:
+    q, energies, work and dissipation to 1e-12, v to 1e-10 (the trapezoidal rule's v = 2Δq/Δt − v_n
+    amplifies the round-off of q), same Newton iterations. Reactions to a small fraction
     of the residual's round-off level force_floor: they are sums of element forces EA·Γ that cancel at the
     support, so the two kernels' round-off in q moves them by ~1e-10 N with or without springs (a missing
     spring force on a support would be ~1e8 times the tolerance)."""
-    from reissner.solvers.fused import compiled_step
-
     rng = np.random.default_rng(5)
     model = free_model_with_springs() if which == "free" else constrained_model_with_springs()
     fast = Assembly(model, kernel="numba")
     ref = Assembly(model, kernel="numpy")
-    assert fast.has_springs and compiled_step(fast) is not None and compiled_step(ref) is None
     q, v = model.initial_state()
     v[fast.free] += rng.normal(0, 0.5, fast.free.size)
-    for s_fast, i_fast, s_ref, i_ref in paired_steps(integrator, fast, ref, State(0.0, q, v), 0.02, 12):
+    state = integrator.init(ref, State(0.0, q, v))
+    assert fast.has_springs and integrator.compiled(fast) is not None
+    assert integrator.compiled_step(ref, state, 0.02, reissner.NewtonOptions()) is None
+    for s_fast, i_fast, s_ref, i_ref in paired_steps(integrator, fast, ref, state, 0.02, 12):
         np.testing.assert_allclose(s_fast.q, s_ref.q, rtol=0, atol=1e-12 * np.abs(s_ref.q).max())
-        np.testing.assert_allclose(s_fast.v, s_ref.v, rtol=0, atol=1e-12 * np.abs(s_ref.v).max())
+        np.testing.assert_allclose(s_fast.v, s_ref.v, rtol=0, atol=1e-10 * np.abs(s_ref.v).max())
         V_f, V_r = ref.strain_energy(s_fast.q), ref.strain_energy(s_ref.q)
         T_f, T_r = ref.kinetic_energy(s_fast.v), ref.kinetic_energy(s_ref.v)
         assert abs(V_f - V_r) <= 1e-12 * (V_r + T_r) and abs(T_f - T_r) <= 1e-12 * (V_r + T_r)
@@ -306,12 +315,12 @@ def test_compiled_step_with_springs_agrees_with_the_python_step(integrator, whic
             assert abs(a - b) <= 1e-12 * max(1.0, abs(b)), name
     if which == "constrained":  # the springs on the support are in its reactions
         assert np.abs(i_ref.reactions[ref.constrained]).min() > 1.0
-    if integrator.alpha:
+    if getattr(integrator, "alpha", 0.0) > 0:
         assert i_fast.dissipation_alpha > 0
 
 
-def test_simulate_with_springs_takes_the_compiled_step_but_not_the_batched_path():
+def test_simulate_with_springs_takes_the_compiled_loop():
     m = free_model_with_springs()
     fast = reissner.simulate(m, "energy-conserving", dt=0.01, t_end=0.3)
-    assert fast.info["batched_steps"] == 0
+    assert fast.info["batched_steps"] == 30
     assert np.ptp(fast.energy_total) <= 1e-9 * fast.energy_total[0]

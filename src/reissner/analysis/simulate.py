@@ -14,12 +14,11 @@ import numpy as np
 from reissner.analysis.checkpoint import Checkpoint, model_fingerprint
 from reissner.analysis.result import Result, Sink, StepRecord
 from reissner.assembly.assembler import Assembly
-from reissner.integrators import EnergyDecaying, Integrator, State, StepInfo, TwoPointScheme, make_integrator
+from reissner.assembly.compiled import compiled_model
+from reissner.integrators import Integrator, State, StepInfo, make_integrator
 from reissner.model._validate import check_finite, check_int, check_positive
 from reissner.model.model import Model
-from reissner.solvers.batched import BatchedSteps
-from reissner.solvers.fused import compiled_step
-from reissner.solvers.fused_flat import flat_step
+from reissner.solvers.driver import REACT, ChunkRunner
 from reissner.solvers.newton import NewtonFailure, NewtonOptions
 
 __all__ = ["simulate", "SimulationError", "StepControl"]
@@ -104,7 +103,7 @@ class _Accounting:
 
     def sync(self, sums, raw_reactions) -> None:
         """Take the running sums (work, reaction work, D_α, D_β) and the latest step's reactions [n_dofs]
-        from the batched path."""
+        from the compiled loop."""
         self.work, self.work_reactions, self.d_alpha, self.d_beta = (float(x) for x in sums)
         self._raw_reactions = raw_reactions
         self._reactions = None
@@ -218,14 +217,14 @@ def simulate(
     failure); ``resume`` continues from one, giving bitwise the results of the uninterrupted run (the first
     record written is then the saved step after the checkpoint's).
 
-    Speed: where a step would be the compiled EC/ED step (energy-conserving, energy-decaying on a banded
-    system, no follower loads, springs or higher-order elements), the steps run in batches of up to 256
-    (fewer on large models: about 10 ms of work) per compiled call (:mod:`reissner.solvers.batched`), the
-    records of saved steps computed there too; callbacks, records, checkpoints and stop requests then
-    follow step by step as above. A step that fails in a batch, and the
-    rest of its output interval, take the per-step path. ``batched=False`` takes the per-step path
-    throughout. Both give bitwise the same records (the momenta of a model with point masses on more than
-    one node to round-off); ``Result.info["batched_steps"]`` counts the steps taken in batches.
+    Speed: a scheme with a compiled form (:meth:`Integrator.compiled`; every registry scheme's step on a
+    banded system of linear elements, springs and point masses without follower loads) runs in the
+    compiled loop of :mod:`reissner.solvers.driver`, in chunks of up to 256 steps (fewer on large
+    models: about 10 ms of work) per call, the records of saved steps computed there too; callbacks,
+    records, checkpoints and stop requests then follow step by step as above. A step that fails in a
+    chunk, and the rest of its output interval, take the scheme's :meth:`~Integrator.step` (cut-back,
+    continuation). ``batched=False`` runs chunks of one step. ``Result.info["batched_steps"]`` counts the
+    steps taken in the compiled loop.
     """
     if isinstance(integrator, str):
         integrator = make_integrator(integrator)
@@ -402,46 +401,43 @@ def simulate(
         return None
 
     h_last = (t_end - t_start) - (n_steps - 1) * dt
-    batch = (
-        _batched_steps(integrator, assembly, state, newton, dt, h_last, n_steps, save_every)
-        if batched
-        else None
-    )
+    chunks = _chunk_runner(integrator, assembly, newton, dt, h_last, n_steps, save_every, batched)
     every_step = progress is not None or should_stop is not None  # callbacks see every step
 
     def run_batch(first: int) -> tuple[int, bool, Result | None]:
-        """Steps from ``first`` on through the batched path (:mod:`reissner.solvers.batched`), each
-        concluded in order as on the per-step path. Returns (steps done, whether the next step failed its
-        Newton solve, a Result if the run stops)."""
+        """Steps from ``first`` on through the compiled loop (:mod:`reissner.solvers.driver`), each
+        concluded in order. Returns (steps done, whether the next step failed its Newton solve, a Result
+        if the run stops)."""
         nonlocal state, n_batched
-        count = min(batch.capacity, n_steps - first + 1)
+        count = min(chunks.capacity, n_steps - first + 1)
         q, v = state.q.copy(), state.v.copy()
+        a = state.extra["a"].copy() if "a" in state.extra else np.zeros_like(q)
         sums = np.array([acc.work, acc.work_reactions, acc.d_alpha, acc.d_beta])
         total0, fact0, batched0 = iterations.total, assembly.system.n_factorizations, n_batched
-        done, status = batch.run(q, v, state.t, first, count, sums, iterations.as_array())
+        done, status, _ = chunks.run(q, v, a, state.t, first, count, sums, iterations.as_array())
         r = 0
         for k in range(done) if every_step else _saved_in(first, done, save_every, n_steps):
-            step, its, t = first + k, int(batch.its[k]), float(batch.times[k + 1])
+            step, its, t = first + k, int(chunks.its[k]), float(chunks.times[k + 1])
             saved = step % save_every == 0 or step == n_steps
-            iterations.restore(batch.cnt[k])
+            iterations.restore(chunks.cnt[k])
             assembly.system.n_factorizations = fact0 + iterations.total - total0
-            acc.sync(batch.sums_out[k], batch.rec_r[r].copy() if saved else None)
+            acc.sync(chunks.sums_out[k], chunks.rec_r[r].copy() if saved else None)
             n_batched = batched0 + k + 1
 
             def saved_step(r=r, step=step, its=its, t=t):
-                st = State(t, batch.rec_q[r].copy(), batch.rec_v[r].copy())
-                T, V, Vg, px, py, h = batch.rec_sc[r, :6]
-                return st, acc.make_record(step, st, its, T, V, Vg, (px, py, h), batch.rec_res[r].copy())
+                st = _state(t, chunks.rec_q[r].copy(), chunks.rec_v[r].copy(), chunks.rec_a[r], state)
+                T, V, Vg, px, py, h = chunks.rec_sc[r, :6]
+                return st, acc.make_record(step, st, its, T, V, Vg, (px, py, h), chunks.rec_res[r].copy())
 
             stopped = conclude(step, its, t, saved_step)
             if stopped is not None:
                 return k + 1, False, stopped
             r += saved
         if done:
-            state = State(float(batch.times[done]), q, v)
-            iterations.restore(batch.cnt[done - 1])
+            state = _state(float(chunks.times[done]), q, v, a, state)
+            iterations.restore(chunks.cnt[done - 1])
             assembly.system.n_factorizations = fact0 + iterations.total - total0
-            acc.sync(sums, batch.react.copy())
+            acc.sync(sums, chunks.data.state[REACT].copy())
             n_batched = batched0 + done
         return done, status >= 0, None
 
@@ -449,7 +445,7 @@ def simulate(
     step = first_step
     per_step_until = 0  # a step that failed in a batch and the rest of its output interval go step by step
     while step <= n_steps:
-        if batch is not None and step > per_step_until:
+        if chunks is not None and step > per_step_until:
             done, failed, stopped = run_batch(step)
             if stopped is not None:
                 return stopped
@@ -507,53 +503,25 @@ def _saved_in(first: int, done: int, save_every: int, n_steps: int) -> list[int]
     return ks
 
 
-#: Batches of up to this many steps, and of at most about this many dofs times steps (so that a batch
+#: Chunks of up to this many steps, and of at most about this many dofs times steps (so that a chunk
 #: takes ~10 ms at any size and a stop request is honoured promptly).
-_MAX_BATCH, _BATCH_DOF_STEPS = 256, 2**15
+_MAX_CHUNK, _CHUNK_DOF_STEPS = 256, 2**15
 
 
-def _batched_steps(integrator, assembly, state, newton, dt, h_last, n_steps, save_every):
-    """The buffers of the batched path, or None where a step of ``integrator`` would not be exactly the
-    compiled EC/ED step of ``TwoPointScheme._compiled_step`` (another scheme or a subclass that changes the
-    step or its load; no compiled step for the assembly; floors other than those the batch kernel
-    computes)."""
-    cls = type(integrator)
-    if (
-        not isinstance(integrator, TwoPointScheme)
-        or integrator.compiled_alpha() is None
-        or cls.step is not TwoPointScheme.step
-        or cls._compiled_step is not TwoPointScheme._compiled_step
-        or cls.load is not EnergyDecaying.load
-        or type(assembly).external_force is not Assembly.external_force
-        or "external_force" in vars(assembly)
-        or getattr(assembly, "grouped", False)
-    ):
+def _chunk_runner(integrator, assembly, newton, dt, h_last, n_steps, save_every, batched):
+    """The compiled loop's buffers for this run, or None where the scheme has no compiled form for the
+    model (:meth:`Integrator.compiled`, :func:`~reissner.assembly.compiled.compiled_reason`)."""
+    scheme = integrator.compiled(assembly)
+    m = None if scheme is None else compiled_model(assembly)
+    if m is None:
         return None
-    stepper = compiled_step(assembly)
-    flat = None if stepper is None else flat_step(assembly, stepper)
-    if flat is None:
-        return None
-    beta = integrator.kinematic_beta
-    if not _same_floor(assembly, state.q, beta, dt):
-        return None
-    capacity = max(1, min(_MAX_BATCH, _BATCH_DOF_STEPS // assembly.n_dofs))
-    alpha = integrator.compiled_alpha()
-    return BatchedSteps(assembly, flat, alpha, beta, newton, dt, h_last, n_steps, save_every, capacity)
+    capacity = max(1, min(_MAX_CHUNK, _CHUNK_DOF_STEPS // assembly.n_dofs)) if batched else 1
+    return ChunkRunner(assembly, m, scheme, newton, dt, h_last, n_steps, save_every, capacity)
 
 
-def _same_floor(assembly, q, beta, dt) -> bool:
-    """Whether the floor the batch kernel computes from q (that of ``update_floor`` and ``inertia_floor``
-    as written today) is the assembly's."""
-    try:
-        reach0, per_reach, row = assembly._reach0, assembly._floor_per_reach, assembly._mass_row_max
-    except AttributeError:
-        return False
-    mass_coeff = 1.0 / ((0.5 + beta) * dt * dt)
-    assembly.update_floor(q)
-    r = float(np.abs(q[assembly.node_dofs[:, :2]]).max()) + assembly.length_scale
-    reach = r if r > reach0 else reach0
-    mine = per_reach * reach + 8.0 * np.finfo(float).eps * reach * row * mass_coeff
-    return mine == assembly.force_floor + assembly.inertia_floor(mass_coeff)
+def _state(t: float, q: np.ndarray, v: np.ndarray, a: np.ndarray, like: State) -> State:
+    """A State at t with q, v and, for schemes that carry accelerations (``like.extra["a"]``), a."""
+    return State(t, q, v, {**like.extra, "a": a.copy()} if "a" in like.extra else dict(like.extra))
 
 
 def _advance(integrator, assembly, state, h, newton, control, acc, cutbacks, depth):

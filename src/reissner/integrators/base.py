@@ -13,9 +13,10 @@ from typing import ClassVar
 import numpy as np
 
 from reissner.assembly.assembler import Assembly
+from reissner.assembly.compiled import compiled_model
+from reissner.solvers.compiled_newton import STRESS2, raise_for_status
 from reissner.solvers.continuation import continuation_solve
-from reissner.solvers.fused import compiled_step
-from reissner.solvers.fused_flat import flat_step
+from reissner.solvers.driver import REACT, ChunkRunner, CompiledScheme
 from reissner.solvers.newton import NewtonFailure, NewtonInfo, NewtonOptions, newton_solve
 
 __all__ = ["State", "StepInfo", "Integrator", "TwoPointScheme"]
@@ -49,9 +50,18 @@ class StepInfo:
 
 
 class Integrator(ABC):
-    """Base class. Subclasses set ``name`` (the CLI/model-file name) and implement :meth:`step`."""
+    """Base class. Subclasses set ``name`` (the CLI/model-file name) and implement :meth:`step`.
+
+    A scheme with a compiled form declares, in its own class body, ``kernel`` (its chunk entry kernel:
+    :func:`reissner.solvers.driver.drive` over its predict, evaluate and finish kernels) and
+    ``load_fractions`` (its load times t_n + f Δt), and returns its parameter vector from
+    :meth:`kernel_parameters`; :func:`reissner.simulate` then runs it in the compiled loop. A subclass
+    that does not declare ``kernel`` itself (one that changes the physics of :meth:`step`) runs
+    :meth:`step`."""
 
     name: ClassVar[str] = ""
+    kernel: ClassVar[object] = None
+    load_fractions: ClassVar[tuple] = ()
 
     @property
     def parameters(self) -> dict:
@@ -61,6 +71,59 @@ class Integrator(ABC):
     def init(self, assembly: Assembly, state: State) -> State:
         """Complete the initial state (for example initial accelerations); the default keeps it."""
         return state
+
+    def kernel_parameters(self) -> tuple:
+        """The parameter vector ``par`` of the compiled kernels."""
+        return ()
+
+    def compiled(self, assembly: Assembly) -> CompiledScheme | None:
+        """The compiled form of this scheme on ``assembly``, or None (no kernel declared by this class, or
+        a model the kernels do not take)."""
+        kernel = type(self).__dict__.get("kernel")
+        if kernel is None:
+            return None
+        return CompiledScheme(kernel, tuple(float(p) for p in self.kernel_parameters()), self.load_fractions)
+
+    def compiled_step(
+        self, assembly: Assembly, state: State, dt: float, newton: NewtonOptions
+    ) -> tuple[State, StepInfo] | None:
+        """One step through the compiled loop (a chunk of one step), or None where the scheme or the model
+        has no compiled form or the assembly uses the numpy reference kernel. Raises
+        :class:`~reissner.solvers.NewtonFailure` (with the residual history) when Newton fails."""
+        if getattr(assembly, "kernel", "numba") != "numba":
+            return None
+        scheme = self.compiled(assembly)
+        m = None if scheme is None else compiled_model(assembly)
+        if m is None:
+            return None
+        runners = assembly.__dict__.setdefault("_step_runners", {})
+        key = (scheme.entry, scheme.par, scheme.load_fractions, newton)
+        runner = runners.get(key)
+        if runner is None:
+            runner = runners[key] = ChunkRunner(assembly, m, scheme, newton, dt, dt, 2**62, 1, 1)
+        q, v = state.q.copy(), state.v.copy()
+        a = np.array(state.extra["a"], dtype=float) if "a" in state.extra else np.zeros_like(q)
+        done, status, its = runner.run(q, v, a, state.t, 1, 1, np.zeros(4), np.zeros(4, dtype=np.int64), h=dt)
+        nh = int(runner.nhist[0])
+        info = NewtonInfo(
+            iterations=int(runner.its[0]) if done else its,
+            residuals=runner.work.hist[:nh].tolist(),
+            scale=float(runner.c[7]),
+        )
+        raise_for_status(int(runner.nhist[1]), info, newton)
+        assembly.system.n_factorizations += info.iterations
+        s = runner.data
+        step_info = StepInfo(
+            newton=info,
+            work=float(s.acc[0]),
+            dissipation_alpha=float(s.acc[2]),
+            dissipation_beta=float(s.acc[3]),
+            stress=runner.work.el[STRESS2].copy(),
+            reactions=s.state[REACT].copy(),
+            work_reactions=float(s.acc[1]),
+        )
+        extra = {**state.extra, "a": a} if "a" in state.extra else dict(state.extra)
+        return State(state.t + dt, q, v, extra), step_info
 
     @abstractmethod
     def step(
@@ -142,12 +205,6 @@ class TwoPointScheme(Integrator):
         fun.q_template = q_template
         return fun
 
-    def compiled_alpha(self) -> float | None:
-        """α of the algorithmic force if this scheme's step is exactly the compiled step of
-        :mod:`reissner.solvers.fused` (force ``Assembly.algorithmic(q_n, q, α)``, tangent, dissipation and
-        residual unchanged); None (the default) keeps the Python path below."""
-        return None
-
     def predictor(self, state: State, dt: float, free: np.ndarray) -> np.ndarray:
         """Constant-velocity predictor q_n + Δt v_n on the free dofs."""
         return state.q[free] + dt * state.v[free]
@@ -157,12 +214,11 @@ class TwoPointScheme(Integrator):
         return assembly.force_floor + assembly.inertia_floor(1.0 / ((0.5 + self.kinematic_beta) * dt * dt))
 
     def step(self, assembly, state, dt, newton):
-        alpha = self.compiled_alpha()
-        stepper = None if alpha is None else compiled_step(assembly)
         free = assembly.free
         try:
-            if stepper is not None:
-                return self._compiled_step(stepper, alpha, assembly, state, dt, newton)
+            fast = self.compiled_step(assembly, state, dt, newton)
+            if fast is not None:
+                return fast
             fun = self.residual(assembly, state, dt)
             x0 = self.predictor(state, dt, free)
             x, info = newton_solve(
@@ -206,43 +262,3 @@ class TwoPointScheme(Integrator):
             work_reactions=float(reactions @ (q - qn)),
         )
         return State(state.t + dt, q, vn + dv), step_info
-
-    def _compiled_step(self, stepper, alpha, assembly, state, dt, newton):
-        """:meth:`step` through one compiled Newton solve (same predictor, tests, counters and StepInfo; the
-        Python path measured 330 µs per P1 step at 10 elements, this one ~20 µs). The flat-buffer entry
-        (:mod:`reissner.solvers.fused_flat`) forms the predictor and passes 7 arrays instead of 25."""
-        qn, vn = state.q, state.v
-        b = self.kinematic_beta
-        flat = flat_step(assembly, stepper)
-        fext = self.load(assembly, state.t, dt)
-        constrained = assembly.constrained
-        floor = assembly.force_floor + assembly.inertia_floor(1.0 / ((0.5 + b) * dt * dt))
-        if flat is None:
-            q_start = qn + dt * vn  # constant-velocity predictor
-            q_start[constrained] = assembly.constrained_values(state.t + dt)
-            info, (d_alpha, d_beta, work, work_r) = stepper.solve(
-                qn, vn, q_start, fext, dt, alpha, b, newton, assembly.length_scale, floor
-            )
-        else:
-            cvals = assembly.constrained_values(state.t + dt) if constrained.size else _NO_VALUES
-            info, (d_alpha, d_beta, work, work_r) = flat.solve(
-                qn, vn, fext, cvals, dt, alpha, b, newton, assembly.length_scale, floor
-            )
-        w = stepper.buffers
-        q = w.q.copy()
-        reactions = np.zeros(q.shape[0])
-        if constrained.size:
-            reactions[constrained] = w.full[constrained]
-        step_info = StepInfo(
-            newton=info,
-            work=work,
-            dissipation_alpha=d_alpha,
-            dissipation_beta=d_beta,
-            stress=w.stress.copy(),
-            reactions=reactions,
-            work_reactions=work_r,
-        )
-        return State(state.t + dt, q, vn + w.dv), step_info
-
-
-_NO_VALUES = np.zeros(0)

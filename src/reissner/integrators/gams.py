@@ -22,7 +22,7 @@ not remove the highest frequencies in the limit (energy-decaying with β > 0 doe
 
 from __future__ import annotations
 
-from reissner.integrators.midpoint import EnergyDecaying
+from reissner.integrators.midpoint import EnergyDecaying, chunk_algorithmic
 from reissner.model._validate import check_nonnegative
 
 __all__ = ["GamsViscous"]
@@ -38,6 +38,8 @@ class GamsViscous(EnergyDecaying):
     """
 
     name = "gams-viscous"
+    kernel = chunk_algorithmic  # ED's kernel with α = c, β = 0
+    load_fractions = (0.5,)
 
     def __init__(self, c: float = 0.05):
         check_nonnegative("c", c)

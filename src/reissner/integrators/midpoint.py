@@ -2,10 +2,203 @@
 
 from __future__ import annotations
 
+from numba import njit
+
+from reissner.assembly.compiled import (
+    add_beams,
+    add_springs,
+    begin_matrix,
+    gather_free,
+    internal_force,
+    residual_norms,
+    round_off_floor,
+    strain_dissipation,
+)
 from reissner.integrators.base import TwoPointScheme
 from reissner.model._validate import check_finite, check_nonnegative
+from reissner.solvers.compiled_newton import (
+    AUX,
+    DSTRAIN,
+    DV,
+    FINT,
+    FINT2,
+    FN,
+    FULL,
+    INERTIA,
+    Q2,
+    STRESS,
+    STRESS2,
+    STRESS_N,
+    Q,
+)
+from reissner.solvers.driver import A1, Q1, QN, REACT, V1, VN, drive
 
 __all__ = ["EnergyConserving", "EnergyDecaying", "Midpoint", "Trapezoidal"]
+
+
+# ------------------------------------------------------------------------------------ compiled kernels
+# The step of TwoPointScheme on the compiled model (reissner.solvers.driver): unknown q_{n+1} on the free
+# dofs, Δv = (Δq/Δt − v_n)/(½ + β), R = M Δv/Δt + f(q_n, q_{n+1}) − f_ext. par = (α, β).
+
+
+@njit(cache=True, error_model="numpy")
+def predict_two_point(m, w, s, c):  # pragma: no cover
+    """Constant-velocity predictor q_n + Δt v_n (constrained dofs at their end values); AUX the balance
+    load (the load at t_{n+½}, or the mean of the loads at t_n and t_{n+1}); the floor."""
+    dt, beta = c[0], s.par[1]
+    qn, vn = s.state[QN], s.state[VN]
+    q, load = w.v[Q], w.v[AUX]
+    for g in range(qn.shape[0]):
+        q[g] = qn[g] + dt * vn[g]
+    for j in range(m.constrained.shape[0]):
+        q[m.constrained[j]] = s.cvals[1, j]
+    for i in range(m.free.shape[0]):
+        g = m.free[i]
+        w.x[m.band_of[g]] = q[g]
+    if s.loads.shape[0] == 1:
+        for g in range(qn.shape[0]):
+            load[g] = s.loads[0, g]
+    else:
+        for g in range(qn.shape[0]):
+            load[g] = 0.5 * (s.loads[0, g] + s.loads[1, g])
+    c[4] = round_off_floor(m, qn, 1.0 / ((0.5 + beta) * dt * dt))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _inertia_begin(m, w, s, c, need):  # pragma: no cover
+    """Q from the unknowns, DV = Δv, FINT = 0, INERTIA = point masses · Δv, the band zeroed (if need);
+    returns (1/Δt, mass coefficient 1/((½ + β)Δt²))."""
+    dt, beta = c[0], s.par[1]
+    qn, vn = s.state[QN], s.state[VN]
+    q, dv, fint, inertia = w.v[Q], w.v[DV], w.v[FINT], w.v[INERTIA]
+    gather_free(m, w.x, q)
+    inv_dt = 1.0 / dt
+    cb = 1.0 / (0.5 + beta)
+    for g in range(qn.shape[0]):
+        dv[g] = ((q[g] - qn[g]) * inv_dt - vn[g]) * cb
+        fint[g] = 0.0
+        inertia[g] = m.pmass[g] * dv[g]
+    mc = 1.0 / ((0.5 + beta) * dt * dt)
+    if need:
+        begin_matrix(m, w.ab, mc)
+    return inv_dt, mc
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _close(m, w, inv_dt, f):  # pragma: no cover
+    """R = M Δv/Δt + f − f_ext into FULL and w.rhs; (‖R‖∞, F)."""
+    full, inertia, load = w.v[FULL], w.v[INERTIA], w.v[AUX]
+    for g in range(full.shape[0]):
+        full[g] = inertia[g] * inv_dt + f[g] - load[g]
+    return residual_norms(m, full, w.rhs, inertia, inv_dt, f, 1.0, load, 1.0, load, 1.0)
+
+
+@njit(cache=True, error_model="numpy")
+def evaluate_algorithmic(m, w, s, c, need):  # pragma: no cover
+    """EC/ED: the algorithmic force f_alg(q_n, q_{n+1}; α), tangent ∂f_alg/∂q_{n+1}."""
+    alpha = s.par[0]
+    qn, q, fint = s.state[QN], w.v[Q], w.v[FINT]
+    inv_dt, mc = _inertia_begin(m, w, s, c, need)
+    on = need or not need  # a runtime True: a literal would compile add_beams once more
+    add_beams(
+        m, w, qn, q, alpha, 0.0, 1.0, mc, w.v[DV], fint, w.v[INERTIA], w.el[STRESS], w.el[DSTRAIN], need, on
+    )
+    add_springs(m, w.ab, qn, q, 0.5 + alpha, 0.5 - alpha, 0.5 + alpha, fint, need)
+    return _close(m, w, inv_dt, fint)
+
+
+@njit(cache=True, error_model="numpy")
+def evaluate_midpoint(m, w, s, c, need):  # pragma: no cover
+    """Plain mid-point: f_int(q_m), tangent ½ K(q_m)."""
+    qn, q, qm, fint = s.state[QN], w.v[Q], w.v[Q2], w.v[FINT]
+    inv_dt, mc = _inertia_begin(m, w, s, c, need)
+    for g in range(qn.shape[0]):
+        qm[g] = 0.5 * (qn[g] + q[g])
+    on = need or not need
+    add_beams(
+        m, w, qm, qm, 0.0, 1.0, 0.5, mc, w.v[DV], fint, w.v[INERTIA], w.el[STRESS], w.el[DSTRAIN], need, on
+    )
+    add_springs(m, w.ab, qm, qm, 0.5, 0.5, 0.5, fint, need)
+    return _close(m, w, inv_dt, fint)
+
+
+@njit(cache=True, error_model="numpy")
+def predict_trapezoidal(m, w, s, c):  # pragma: no cover
+    """:func:`predict_two_point` and f_int(q_n) into FN."""
+    predict_two_point(m, w, s, c)
+    internal_force(m, w, s.state[QN], w.v[FN], w.el[STRESS_N])
+
+
+@njit(cache=True, error_model="numpy")
+def evaluate_trapezoidal(m, w, s, c, need):  # pragma: no cover
+    """Trapezoidal: ½(f_int(q_n) + f_int(q_{n+1})), tangent ½ K(q_{n+1})."""
+    q, fint, fn, fm = w.v[Q], w.v[FINT], w.v[FN], w.v[FINT2]
+    inv_dt, mc = _inertia_begin(m, w, s, c, need)
+    on = need or not need
+    add_beams(
+        m, w, q, q, 0.0, 1.0, 0.5, mc, w.v[DV], fint, w.v[INERTIA], w.el[STRESS], w.el[DSTRAIN], need, on
+    )
+    add_springs(m, w.ab, q, q, 0.5, 0.5, 0.5, fint, need)
+    for g in range(q.shape[0]):
+        fm[g] = 0.5 * (fn[g] + fint[g])
+    return _close(m, w, inv_dt, fm)
+
+
+@njit(cache=True, error_model="numpy")
+def finish_two_point(m, w, s, c):  # pragma: no cover
+    """q_{n+1}, v_{n+1} = v_n + Δv, the reactions (the residual on the constrained dofs), the work of the
+    balance load, D_α = α Σ L ΔSᵀCΔS (+ springs), D_β = β Δvᵀ M Δv."""
+    alpha, beta = s.par[0], s.par[1]
+    st = s.state
+    qn, vn, q1, v1, a1, react = st[QN], st[VN], st[Q1], st[V1], st[A1], st[REACT]
+    q, dv, inertia, full, load = w.v[Q], w.v[DV], w.v[INERTIA], w.v[FULL], w.v[AUX]
+    work = 0.0
+    work_r = 0.0
+    d_beta = 0.0
+    for g in range(qn.shape[0]):
+        dq = q[g] - qn[g]
+        q1[g] = q[g]
+        v1[g] = vn[g] + dv[g]
+        a1[g] = 0.0
+        react[g] = 0.0
+        work += load[g] * dq
+        d_beta += dv[g] * inertia[g]
+    for j in range(m.constrained.shape[0]):
+        g = m.constrained[j]
+        react[g] = full[g]
+        work_r += full[g] * (q[g] - qn[g])
+    stress, out = w.el[STRESS], w.el[STRESS2]
+    for e in range(stress.shape[0]):
+        for k in range(3):
+            out[e, k] = stress[e, k]
+    s.acc[0] = work
+    s.acc[1] = work_r
+    s.acc[2] = alpha * strain_dissipation(m, qn, q, w.el[DSTRAIN]) if alpha != 0.0 else 0.0
+    s.acc[3] = beta * d_beta if beta != 0.0 else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def chunk_algorithmic(m, w, s, c, hs, factors, cvtab, ipar, sums, counts, per_step, rec):  # pragma: no cover
+    return drive(
+        predict_two_point, evaluate_algorithmic, finish_two_point,
+        m, w, s, c, hs, factors, cvtab, ipar, sums, counts, per_step, rec,
+    )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def chunk_midpoint(m, w, s, c, hs, factors, cvtab, ipar, sums, counts, per_step, rec):  # pragma: no cover
+    return drive(
+        predict_two_point, evaluate_midpoint, finish_two_point,
+        m, w, s, c, hs, factors, cvtab, ipar, sums, counts, per_step, rec,
+    )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def chunk_trapezoidal(m, w, s, c, hs, factors, cvtab, ipar, sums, counts, per_step, rec):  # pragma: no cover
+    return drive(
+        predict_trapezoidal, evaluate_trapezoidal, finish_two_point,
+        m, w, s, c, hs, factors, cvtab, ipar, sums, counts, per_step, rec,
+    )  # fmt: skip
 
 
 class EnergyDecaying(TwoPointScheme):
@@ -18,6 +211,8 @@ class EnergyDecaying(TwoPointScheme):
     """
 
     name = "energy-decaying"
+    kernel = chunk_algorithmic
+    load_fractions = (0.5,)
 
     def __init__(self, alpha: float = 0.05, beta: float = 0.05):
         check_nonnegative("alpha", alpha)
@@ -55,15 +250,8 @@ class EnergyDecaying(TwoPointScheme):
     def dissipation_alpha(self, assembly, out):
         return assembly.dissipation_alpha(out, self.alpha)
 
-    def compiled_alpha(self):
-        """α, unless a subclass changed the force, the dissipation or the residual (then None)."""
-        cls = type(self)
-        same = (
-            cls.internal is EnergyDecaying.internal
-            and cls.dissipation_alpha is EnergyDecaying.dissipation_alpha
-            and cls.residual is TwoPointScheme.residual
-        )
-        return self.alpha if same else None
+    def kernel_parameters(self) -> tuple:
+        return (self.alpha, self.beta)
 
 
 class EnergyConserving(EnergyDecaying):
@@ -74,6 +262,8 @@ class EnergyConserving(EnergyDecaying):
     """
 
     name = "energy-conserving"
+    kernel = chunk_algorithmic
+    load_fractions = (0.5,)
 
     def __init__(self):
         super().__init__(alpha=0.0, beta=0.0)
@@ -91,6 +281,11 @@ class Midpoint(TwoPointScheme):
     """
 
     name = "midpoint"
+    kernel = chunk_midpoint
+    load_fractions = (0.5,)
+
+    def kernel_parameters(self) -> tuple:
+        return (0.0, 0.0)
 
     def internal(self, assembly, qn, q, tangent):
         f, out = assembly.internal(0.5 * (qn + q), tangent)
@@ -106,6 +301,11 @@ class Trapezoidal(TwoPointScheme):
     reported balance residual is its energy error); second order."""
 
     name = "trapezoidal"
+    kernel = chunk_trapezoidal
+    load_fractions = (0.0, 1.0)
+
+    def kernel_parameters(self) -> tuple:
+        return (0.0, 0.0)
 
     def __init__(self):
         self._cache_key = None  # q_n of the step whose f_int(q_n) is cached (holds a reference)

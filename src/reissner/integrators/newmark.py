@@ -32,14 +32,142 @@ f_ext(t_{n+1}), whose rectangle-rule work would put an O(Δt) error of the quadr
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from reissner.assembly.assembler import Assembly
+from reissner.assembly.compiled import (
+    add_beams,
+    add_springs,
+    begin_matrix,
+    gather_free,
+    internal_force,
+    mass_times,
+    residual_norms,
+    round_off_floor,
+)
 from reissner.integrators.base import Integrator, State, StepInfo
 from reissner.model._validate import check_finite, check_nonnegative, check_positive
+from reissner.solvers.compiled_newton import (
+    AUX,
+    DSTRAIN,
+    DV,
+    FINT,
+    FN,
+    FULL,
+    FULL2,
+    INERTIA,
+    INERTIA2,
+    STRESS,
+    STRESS2,
+    STRESS_N,
+    Q,
+)
 from reissner.solvers.continuation import continuation_solve
+from reissner.solvers.driver import A1, AN, Q1, QN, REACT, V1, VN, drive
 from reissner.solvers.newton import NewtonFailure, NewtonInfo, NewtonOptions, newton_solve
 
 __all__ = ["NewmarkFamily", "Newmark", "HHT", "GeneralizedAlpha"]
+
+
+# ------------------------------------------------------------------------------------ compiled kernels
+# The step of NewmarkFamily on the compiled model (reissner.solvers.driver). par = (β, γ, α_m, α_f); loads
+# at t_n and t_{n+1}. Work vectors: AUX the base q_n + Δt v_n + (½ − β)Δt² a_n, FN f_int(q_n), INERTIA2
+# M a_n, FULL2 the weighted load (1 − α_f) f_ext(t_{n+1}) + α_f f_ext(t_n), DV a_{n+1}, INERTIA M a_{n+1},
+# FINT f_int(q_{n+1}); c[6] the force scale of the step-n terms.
+
+
+@njit(cache=True, error_model="numpy")
+def predict_newmark(m, w, s, c):  # pragma: no cover
+    """Constant-acceleration predictor, the step-n terms and the floor."""
+    dt = c[0]
+    b, am, af = s.par[0], s.par[2], s.par[3]
+    qn, vn, an = s.state[QN], s.state[VN], s.state[AN]
+    q, base, fext, fn, man = w.v[Q], w.v[AUX], w.v[FULL2], w.v[FN], w.v[INERTIA2]
+    for g in range(qn.shape[0]):
+        q[g] = qn[g] + dt * vn[g] + 0.5 * dt * dt * an[g]
+        base[g] = qn[g] + dt * vn[g] + (0.5 - b) * dt * dt * an[g]
+        fext[g] = (1.0 - af) * s.loads[1, g] + af * s.loads[0, g]
+    for j in range(m.constrained.shape[0]):
+        q[m.constrained[j]] = s.cvals[1, j]
+    for i in range(m.free.shape[0]):
+        g = m.free[i]
+        w.x[m.band_of[g]] = q[g]
+    internal_force(m, w, qn, fn, w.el[STRESS_N])
+    mass_times(m, an, man)
+    sc = 0.0
+    for i in range(m.free.shape[0]):
+        g = m.free[i]
+        sc = max(sc, abs(am * man[g]), abs(af * fn[g]), abs(fext[g]))
+    c[6] = sc
+    c[4] = round_off_floor(m, qn, (1.0 - am) / (b * dt * dt))
+
+
+@njit(cache=True, error_model="numpy")
+def evaluate_newmark(m, w, s, c, need):  # pragma: no cover
+    """R = (1 − α_m) M a + α_m M a_n + (1 − α_f) f_int(q) + α_f f_int(q_n) − f_ext, a = (q − base)/(βΔt²);
+    tangent (1 − α_m)/(βΔt²) M + (1 − α_f) K(q)."""
+    dt = c[0]
+    b, am, af = s.par[0], s.par[2], s.par[3]
+    q, base, a, fint, inertia = w.v[Q], w.v[AUX], w.v[DV], w.v[FINT], w.v[INERTIA]
+    full, fext, fn, man = w.v[FULL], w.v[FULL2], w.v[FN], w.v[INERTIA2]
+    gather_free(m, w.x, q)
+    ca = 1.0 / (b * dt * dt)
+    for g in range(q.shape[0]):
+        a[g] = (q[g] - base[g]) * ca
+        fint[g] = 0.0
+        inertia[g] = m.pmass[g] * a[g]
+    mc = (1.0 - am) * ca
+    if need:
+        begin_matrix(m, w.ab, mc)
+    kf = 1.0 - af
+    on = need or not need  # a runtime True: a literal would compile add_beams once more
+    add_beams(m, w, q, q, 0.0, 1.0, kf, mc, a, fint, inertia, w.el[STRESS], w.el[DSTRAIN], need, on)
+    add_springs(m, w.ab, q, q, 0.5, 0.5, kf, fint, need)
+    for g in range(q.shape[0]):
+        full[g] = (1.0 - am) * inertia[g] + am * man[g] + kf * fint[g] + af * fn[g] - fext[g]
+    res, sc = residual_norms(m, full, w.rhs, inertia, 1.0 - am, fint, kf, fint, kf, fint, kf)
+    return res, max(sc, c[6])
+
+
+@njit(cache=True, error_model="numpy")
+def finish_newmark(m, w, s, c):  # pragma: no cover
+    """v_{n+1} = v_n + Δt[(1 − γ) a_n + γ a_{n+1}]; the end-point reactions R_k = M a_k + f_int(q_k) −
+    f_ext(t_k) on the constrained dofs and their trapezoidal work; the work ½(f_ext(t_n) + f_ext(t_{n+1}))·Δq;
+    the resultants (1 − α_f) N(q_{n+1}) + α_f N(q_n)."""
+    dt, gam, af = c[0], s.par[1], s.par[3]
+    st = s.state
+    qn, vn, an, q1, v1, a1, react = st[QN], st[VN], st[AN], st[Q1], st[V1], st[A1], st[REACT]
+    q, a, fint, inertia, fn, man = w.v[Q], w.v[DV], w.v[FINT], w.v[INERTIA], w.v[FN], w.v[INERTIA2]
+    work = 0.0
+    for g in range(qn.shape[0]):
+        q1[g] = q[g]
+        a1[g] = a[g]
+        v1[g] = vn[g] + dt * ((1.0 - gam) * an[g] + gam * a[g])
+        react[g] = 0.0
+        work += 0.5 * (s.loads[0, g] + s.loads[1, g]) * (q[g] - qn[g])
+    work_r = 0.0
+    for j in range(m.constrained.shape[0]):
+        g = m.constrained[j]
+        r_new = inertia[g] + fint[g] - s.loads[1, g]
+        r_old = man[g] + fn[g] - s.loads[0, g]
+        react[g] = r_new
+        work_r += 0.5 * (r_old + r_new) * (q[g] - qn[g])
+    stress, stress_n, out = w.el[STRESS], w.el[STRESS_N], w.el[STRESS2]
+    for e in range(stress.shape[0]):
+        for k in range(3):
+            out[e, k] = (1.0 - af) * stress[e, k] + af * stress_n[e, k]
+    s.acc[0] = work
+    s.acc[1] = work_r
+    s.acc[2] = 0.0
+    s.acc[3] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def chunk_newmark(m, w, s, c, hs, factors, cvtab, ipar, sums, counts, per_step, rec):  # pragma: no cover
+    return drive(
+        predict_newmark, evaluate_newmark, finish_newmark,
+        m, w, s, c, hs, factors, cvtab, ipar, sums, counts, per_step, rec,
+    )  # fmt: skip
 
 
 def _newmark_rho_inf(beta: float, gamma: float) -> float:
@@ -72,9 +200,15 @@ class NewmarkFamily(Integrator):
         self.alpha_m = float(alpha_m)
         self.alpha_f = float(alpha_f)
 
+    kernel = chunk_newmark
+    load_fractions = (0.0, 1.0)
+
     @property
     def parameters(self) -> dict:
         return {"alpha_m": self.alpha_m, "alpha_f": self.alpha_f, "beta": self.beta, "gamma": self.gamma}
+
+    def kernel_parameters(self) -> tuple:
+        return (self.beta, self.gamma, self.alpha_m, self.alpha_f)
 
     # ------------------------------------------------------------------------------------------ state
     def init(self, assembly: Assembly, state: State) -> State:
@@ -172,6 +306,14 @@ class NewmarkFamily(Integrator):
         self, assembly: Assembly, state: State, dt: float, newton: NewtonOptions
     ) -> tuple[State, StepInfo]:
         fun = self.residual(assembly, state, dt)
+        try:
+            fast = self.compiled_step(assembly, state, dt, newton)
+        except NewtonFailure:
+            if not newton.continuation:
+                raise
+            fast = None
+        if fast is not None:
+            return fast
         qn, vn, an = state.q, state.v, state.extra["a"]
         free = assembly.free
 
@@ -241,6 +383,8 @@ class Newmark(NewmarkFamily):
     """
 
     name = "newmark"
+    kernel = chunk_newmark
+    load_fractions = (0.0, 1.0)
 
     def __init__(self, beta: float = 0.25, gamma: float = 0.5):
         check_nonnegative("gamma", gamma)
@@ -266,6 +410,8 @@ class HHT(NewmarkFamily):
     """
 
     name = "hht"
+    kernel = chunk_newmark
+    load_fractions = (0.0, 1.0)
 
     def __init__(self, alpha: float | None = None, rho_inf: float | None = None):
         if alpha is not None and rho_inf is not None:
@@ -304,6 +450,8 @@ class GeneralizedAlpha(NewmarkFamily):
     """
 
     name = "generalized-alpha"
+    kernel = chunk_newmark
+    load_fractions = (0.0, 1.0)
 
     def __init__(self, rho_inf: float = 0.8):
         check_finite("rho_inf", rho_inf)

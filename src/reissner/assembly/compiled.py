@@ -1,0 +1,381 @@
+"""The compiled model: the arrays of one :class:`~reissner.assembly.Assembly` as a numba struct, built once,
+and the measures (energies, momenta, resultants) computed from it — the only copy every compiled path uses.
+
+A :class:`CompiledModel` holds plain arrays only (shapes in brackets; ne linear elements, nd dofs, nf free
+dofs, ns springs, nn nodes, nl loads):
+
+- beam group (order 1): props [ne, 7] (:func:`~reissner.elements.linear_numba.element_properties`),
+  edofs [ne, 6], emass [ne, 6, 6] consistent mass (kg, kg m²);
+- springs: sdofs [ns, 2] (column 1 −1 for a grounded spring), sk [ns] (N/m or N m/rad), sref [ns, 2]
+  the dofs' unstressed values;
+- point masses: pmass [nd] on the dof diagonal, pm, pj [nn] per node (kg, kg m²);
+- the linear system: band_of [nd] row of each free dof in the band storage (−1 constrained), free [nf],
+  constrained [nc], band [1] the half bandwidth;
+- loads: table [nl, nd] nodal and distributed loads per unit time-function factor, grav [nd] gravity's
+  nodal forces (N, N m);
+- node_dofs [nn, 3], q0 [nd] the reference configuration, is_rot [nd] 1 on rotation dofs;
+- floor [4]: (reach₀ (m), floor per reach (N/m), max mass row sum (kg), length scale ℓ (m)) of the
+  round-off floor of :meth:`Assembly.update_floor` / :meth:`Assembly.inertia_floor`.
+
+Compiled paths apply to banded systems of linear (order 1) elements, springs and point masses.
+"""
+
+from __future__ import annotations
+
+import weakref
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from reissner.elements.linear_numba import element_kernel
+
+__all__ = ["CompiledModel", "compiled_model", "compiled_reason", "measures", "round_off_floor"]
+
+_EPS8 = 8.0 * np.finfo(float).eps
+
+
+class CompiledModel(NamedTuple):
+    """Constant arrays of one assembly (module docstring)."""
+
+    props: np.ndarray
+    edofs: np.ndarray
+    emass: np.ndarray
+    pmass: np.ndarray
+    sdofs: np.ndarray
+    sk: np.ndarray
+    sref: np.ndarray
+    band_of: np.ndarray
+    free: np.ndarray
+    constrained: np.ndarray
+    band: np.ndarray
+    table: np.ndarray
+    grav: np.ndarray
+    node_dofs: np.ndarray
+    pm: np.ndarray
+    pj: np.ndarray
+    q0: np.ndarray
+    is_rot: np.ndarray
+    floor: np.ndarray
+
+
+def compiled_reason(assembly) -> str | None:
+    """Why ``assembly`` has no compiled model (a sentence), or None if it has one."""
+    if getattr(assembly, "has_higher_order", False):
+        return "higher-order elements take the vectorised path"
+    if assembly.system.method != "banded":
+        return f"the {assembly.system.method} linear system takes the vectorised path"
+    if getattr(assembly, "has_follower_loads", False):
+        return "follower loads take the vectorised path"
+    return None
+
+
+_MODELS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def compiled_model(assembly) -> CompiledModel | None:
+    """The :class:`CompiledModel` of ``assembly`` (built once), or None where :func:`compiled_reason`
+    gives a reason."""
+    if compiled_reason(assembly) is not None:
+        return None
+    m = _MODELS.get(assembly)
+    if m is None:
+        m = _MODELS[assembly] = _build(assembly)
+    return m
+
+
+def _spring_arrays(assembly) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    dofs, k, ref = [], [], []
+    for sp in assembly.spring_groups:
+        n, width = sp.dofs.shape
+        d = np.full((n, 2), -1, dtype=np.int64)
+        r = np.zeros((n, 2))
+        d[:, :width] = sp.dofs
+        r[:, :width] = sp.reference
+        dofs.append(d)
+        ref.append(r)
+        k.append(sp.stiffness_matrix[:, 0, 0])
+    if not dofs:
+        return np.zeros((0, 2), dtype=np.int64), np.zeros(0), np.zeros((0, 2))
+    return (
+        np.ascontiguousarray(np.concatenate(dofs)),
+        np.ascontiguousarray(np.concatenate(k), dtype=float),
+        np.ascontiguousarray(np.concatenate(ref)),
+    )
+
+
+def _build(assembly) -> CompiledModel:
+    sys_ = assembly.system
+    nd = assembly.n_dofs
+    band_of = np.full(nd, -1, dtype=np.int64)
+    band_of[assembly.free] = sys_.band_dof
+    sdofs, sk, sref = _spring_arrays(assembly)
+    emass = assembly.group_mass[0]
+    pt = np.asarray(assembly._point_table, dtype=float)
+    is_rot = np.zeros(nd, dtype=np.int64)
+    is_rot[assembly.node_dofs[:, 2]] = 1
+    nl = assembly._load_table.shape[0]
+    return CompiledModel(
+        props=np.ascontiguousarray(assembly._props, dtype=float),
+        edofs=np.ascontiguousarray(assembly.elements.dofs, dtype=np.int64),
+        emass=np.ascontiguousarray(emass, dtype=float),
+        pmass=np.ascontiguousarray(assembly.point_mass, dtype=float),
+        sdofs=sdofs,
+        sk=sk,
+        sref=sref,
+        band_of=band_of,
+        free=np.ascontiguousarray(assembly.free, dtype=np.int64),
+        constrained=np.ascontiguousarray(assembly.constrained, dtype=np.int64),
+        band=np.array([sys_.bandwidth], dtype=np.int64),
+        table=np.ascontiguousarray(assembly._load_table, dtype=float).reshape(nl, nd),
+        grav=np.ascontiguousarray(assembly.gravity_force, dtype=float),
+        node_dofs=np.ascontiguousarray(assembly.node_dofs, dtype=np.int64),
+        pm=np.ascontiguousarray(pt[:, 0]),
+        pj=np.ascontiguousarray(pt[:, 1]),
+        q0=np.ascontiguousarray(assembly.q0, dtype=float),
+        is_rot=is_rot,
+        floor=np.array(
+            [assembly._reach0, assembly._floor_per_reach, assembly._mass_row_max, assembly.length_scale]
+        ),
+    )
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def round_off_floor(m, q, mass_coeff):  # pragma: no cover
+    """Round-off level (N) of a step residual in configuration q [nd] whose inertia carries the factor
+    mass_coeff (1/s²): :meth:`Assembly.update_floor` followed by ``force_floor + inertia_floor``."""
+    big = 0.0
+    nd_ = m.node_dofs
+    for n in range(nd_.shape[0]):
+        for c in range(2):
+            a = abs(q[nd_[n, c]])
+            if a != a:
+                big = np.nan
+            elif a > big:
+                big = a
+    r = big + m.floor[3]
+    reach = r if r > m.floor[0] else m.floor[0]
+    return m.floor[1] * reach + _EPS8 * reach * m.floor[2] * mass_coeff
+
+
+@njit(cache=True, error_model="numpy")
+def measures(m, q, v, res, out):  # pragma: no cover
+    """Energies and momenta of the state (q, v) [nd]: out[0:6] = T, V, V_g (J), P_x, P_y (kg m/s), H about
+    the origin (kg m²/s); res [ne, 3] the material resultants (N, Q, M) at each element's Gauss point.
+    V includes the springs; V_g is measured from the reference configuration."""
+    props, edofs, emass = m.props, m.edofs, m.emass
+    T = 0.0
+    V = 0.0
+    px = 0.0
+    py = 0.0
+    H = 0.0
+    for e in range(props.shape[0]):
+        L, th0, EA, GA, EI = props[e, 0], props[e, 1], props[e, 4], props[e, 5], props[e, 6]
+        d = edofs[e]
+        rpx = (q[d[3]] - q[d[0]]) / L
+        rpy = (q[d[4]] - q[d[1]]) / L
+        thg = th0 + 0.5 * (q[d[2]] + q[d[5]])
+        kappa = (q[d[5]] - q[d[2]]) / L
+        c, s = np.cos(thg), np.sin(thg)
+        g0 = (c * rpx + s * rpy) - props[e, 2]
+        g1 = (-s * rpx + c * rpy) - props[e, 3]
+        res[e, 0] = EA * g0
+        res[e, 1] = GA * g1
+        res[e, 2] = EI * kappa
+        V += 0.5 * L * (EA * g0**2 + GA * g1**2 + EI * kappa**2)
+        for a in range(6):
+            s_ = 0.0
+            for b in range(6):
+                s_ += emass[e, a, b] * v[d[b]]
+            T += v[d[a]] * s_
+        for a in range(2):  # translational and rotational blocks of the consistent mass
+            sx = 0.0
+            sy = 0.0
+            sr = 0.0
+            for b in range(2):
+                sx += emass[e, 3 * a, 3 * b] * v[d[3 * b]]
+                sy += emass[e, 3 * a, 3 * b] * v[d[3 * b + 1]]
+                sr += emass[e, 3 * a + 2, 3 * b + 2] * v[d[3 * b + 2]]
+            px += sx
+            py += sy
+            H += q[d[3 * a]] * sy - q[d[3 * a + 1]] * sx + sr
+    for g in range(q.shape[0]):
+        T += m.pmass[g] * v[g] * v[g]
+    nd_ = m.node_dofs
+    for n in range(nd_.shape[0]):
+        x, y, vx, vy = q[nd_[n, 0]], q[nd_[n, 1]], v[nd_[n, 0]], v[nd_[n, 1]]
+        px += m.pm[n] * vx
+        py += m.pm[n] * vy
+        H += m.pm[n] * (x * vy - y * vx) + m.pj[n] * v[nd_[n, 2]]
+    for k in range(m.sk.shape[0]):
+        g0, g1 = m.sdofs[k, 0], m.sdofs[k, 1]
+        u = q[g0] - m.sref[k, 0]
+        if g1 >= 0:
+            u -= q[g1] - m.sref[k, 1]
+        V += 0.5 * m.sk[k] * u * u
+    Vg = 0.0
+    for g in range(q.shape[0]):
+        Vg -= m.grav[g] * (q[g] - m.q0[g])
+    out[0] = 0.5 * T
+    out[1] = V
+    out[2] = Vg
+    out[3] = px
+    out[4] = py
+    out[5] = H
+
+
+# ------------------------------------------------------------------------------------------- assembly
+# The pieces every scheme's residual is made of, written into the band storage of the Newton matrix
+# (LAPACK layout: A[i, j] at ab[j, 2b + i − j], rows 0 … b−1 the pivoting fill-in).
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def begin_matrix(m, ab, mass_coeff):  # pragma: no cover
+    """Zero the band storage ab [nf, 3b+1] and put mass_coeff × the point masses on its diagonal."""
+    kl = m.band[0]
+    kv = 2 * kl
+    for j in range(ab.shape[0]):
+        for r in range(kl, ab.shape[1]):
+            ab[j, r] = 0.0
+    for i in range(m.free.shape[0]):
+        g = m.free[i]
+        ab[m.band_of[g], kv] = mass_coeff * m.pmass[g]
+
+
+@njit(cache=True, error_model="numpy")
+def add_beams(
+    m, w, qa, qb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
+):  # pragma: no cover
+    """The beam group's algorithmic force f(qa, qb; α) [nd] added to fint; if inert, its consistent-mass
+    product M dv added to inertia; if need, ``kscale · (∂f/∂qb + s ∂f/∂qa) + mass_coeff · M`` added to the
+    band storage w.ab; stress, dstrain [ne, 3] the element outputs of
+    :func:`~reissner.elements.linear_numba.element_kernel`."""
+    edofs, emass, band_of = m.edofs, m.emass, m.band_of
+    kv = 2 * m.band[0]
+    ab = w.ab
+    xa, xb, fe, Ke = w.r6[0], w.r6[1], w.r6[2], w.Ke
+    for e in range(edofs.shape[0]):
+        for a in range(6):
+            g = edofs[e, a]
+            xa[0, a] = qa[g]
+            xb[0, a] = qb[g]
+        element_kernel(m.props, e, xa, xb, 0, alpha, s, need, fe, Ke, stress, dstrain, 0)
+        for a in range(6):
+            g = edofs[e, a]
+            fint[g] += fe[0, a]
+            if inert:
+                t = 0.0
+                for b in range(6):
+                    t += emass[e, a, b] * dv[edofs[e, b]]
+                inertia[g] += t
+        if need:
+            for b in range(6):
+                col = band_of[edofs[e, b]]
+                if col < 0:
+                    continue
+                for a in range(6):
+                    row = band_of[edofs[e, a]]
+                    if row >= 0:
+                        ab[col, kv + row - col] += kscale * Ke[0, a, b] + mass_coeff * emass[e, a, b]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def mass_times(m, v, out):  # pragma: no cover
+    """out = M v [nd] (consistent element masses and point masses)."""
+    edofs, emass = m.edofs, m.emass
+    for g in range(v.shape[0]):
+        out[g] = m.pmass[g] * v[g]
+    for e in range(edofs.shape[0]):
+        for a in range(6):
+            t = 0.0
+            for b in range(6):
+                t += emass[e, a, b] * v[edofs[e, b]]
+            out[edofs[e, a]] += t
+
+
+@njit(cache=True, error_model="numpy")
+def internal_force(m, w, q, out, stress):  # pragma: no cover
+    """out = f_int(q) [nd] of the beams and springs (static force); stress [ne, 3] the resultants (row 4
+    of w.el takes the unused strain increments)."""
+    for g in range(q.shape[0]):
+        out[g] = 0.0
+    no = q.shape[0] < 0  # a runtime False: literal flags would compile add_beams once more
+    add_beams(m, w, q, q, 0.0, 1.0, 0.0, 0.0, q, out, out, stress, w.el[4], no, no)
+    add_springs(m, w.ab, q, q, 0.5, 0.5, 0.0, out, no)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def add_springs(m, ab, qa, qb, wb, wa, tw, fint, need):  # pragma: no cover
+    """The springs' force K (wb u_b + wa u_a) (u = q − reference) added to fint, and tw · K to the band
+    storage ab (if need)."""
+    sdofs, sk, sref, band_of = m.sdofs, m.sk, m.sref, m.band_of
+    kv = 2 * m.band[0]
+    for k in range(sdofs.shape[0]):
+        st = sk[k]
+        g0, g1 = sdofs[k, 0], sdofs[k, 1]
+        u0 = wb * (qb[g0] - sref[k, 0]) + wa * (qa[g0] - sref[k, 0])
+        if g1 < 0:  # grounded: K = k [[1]]
+            fint[g0] += st * u0
+            if need:
+                r0 = band_of[g0]
+                if r0 >= 0:
+                    ab[r0, kv] += tw * st
+            continue
+        u1 = wb * (qb[g1] - sref[k, 1]) + wa * (qa[g1] - sref[k, 1])
+        fint[g0] += st * u0 + -st * u1  # K = k [[1, −1], [−1, 1]]
+        fint[g1] += -st * u0 + st * u1
+        if need:
+            t = tw * st
+            r0, r1 = band_of[g0], band_of[g1]
+            if r0 >= 0:
+                ab[r0, kv] += t
+            if r1 >= 0:
+                ab[r1, kv] += t
+            if r0 >= 0 and r1 >= 0:  # within the band: the system's pattern has the springs' dof pairs
+                ab[r1, kv + r0 - r1] -= t
+                ab[r0, kv + r1 - r0] -= t
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def strain_dissipation(m, qa, qb, dstrain):  # pragma: no cover
+    """Σ_e L_e (EA ΔΓ₁² + GA ΔΓ₂² + EI Δκ²) from the strain increments dstrain [ne, 3], plus the springs'
+    Δuᵀ K Δu between qa and qb (J per unit α)."""
+    p = m.props
+    d = 0.0
+    for e in range(p.shape[0]):
+        d += p[e, 0] * (
+            p[e, 4] * dstrain[e, 0] ** 2 + p[e, 5] * dstrain[e, 1] ** 2 + p[e, 6] * dstrain[e, 2] ** 2
+        )
+    for k in range(m.sdofs.shape[0]):
+        g0, g1 = m.sdofs[k, 0], m.sdofs[k, 1]
+        du = (qb[g0] - m.sref[k, 0]) - (qa[g0] - m.sref[k, 0])
+        if g1 >= 0:
+            du -= (qb[g1] - m.sref[k, 1]) - (qa[g1] - m.sref[k, 1])
+        d += m.sk[k] * du * du
+    return d
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def gather_free(m, x, q):  # pragma: no cover
+    """q[free] = x in band order."""
+    for i in range(m.free.shape[0]):
+        g = m.free[i]
+        q[g] = x[m.band_of[g]]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def residual_norms(m, full, rhs, a, ca, b, cb, c, cc, d, cd):  # pragma: no cover
+    """rhs[band] = full[free]; returns (max |full| over the free dofs (NaN if any is NaN), the force scale
+    max(|ca a|, |cb b|, |cc c|, |cd d|) over the free dofs) for the terms a, b, c, d [nd] with factors ca,
+    cb, cc, cd that make up the residual."""
+    res = 0.0
+    sc = 0.0
+    for i in range(m.free.shape[0]):
+        g = m.free[i]
+        r = full[g]
+        rhs[m.band_of[g]] = r
+        res = max(res, abs(r))
+        if r != r:
+            res = np.nan
+        sc = max(sc, abs(ca * a[g]), abs(cb * b[g]), abs(cc * c[g]), abs(cd * d[g]))
+    return res, sc

@@ -1,0 +1,173 @@
+"""One compiled Newton solve for any scheme's step, on a banded system.
+
+A scheme supplies ``evaluate(m, w, s, c, need_matrix) -> (‖R‖∞, force scale F)``: it reads the unknowns
+from ``w.x`` [nx] (band order), writes the residual R into ``w.rhs`` [nx] (band order) and, if
+``need_matrix``, the tangent ∂R/∂x into the band storage ``w.ab`` [nx, 3b+1] (LAPACK's layout,
+:mod:`reissner.solvers.banded`). :func:`newton` runs the convergence test of
+:func:`~reissner.solvers.newton.newton_solve` (same rules, same counters: ``‖R‖∞ ≤ max(rtol·F, floor)``, or a
+correction ``‖δx‖∞ ≤ xtol·ℓ`` at a residual within 10³ of that target; the evaluation after a correction
+predicted to converge skips the matrix and is repeated with it if the guess fails) and the pivoted
+banded LU. Everything runs inside the caller's compiled code; the scheme's entry kernel passes its own
+``evaluate`` (numba specialises :func:`newton` for it; the entry kernel is what numba caches).
+
+``c`` is the step's control vector (:data:`CONTROL`): Δt (s), rtol, xtol, ℓ (m), floor (N), the iteration
+limit, and two entries a scheme's kernels may use between predict and evaluate.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from reissner.solvers.banded import gbtrf, gbtrs
+from reissner.solvers.newton import NewtonFailure, NewtonInfo, NewtonOptions, not_converged
+
+__all__ = ["Work", "make_work", "newton", "raise_for_status", "CONTROL", "STATUS_OK"]  # noqa: RUF022
+
+# Status codes of a compiled Newton solve.
+OK_RESIDUAL, OK_INCREMENT, NOT_FINITE_RESIDUAL, NOT_FINITE_CORRECTION, NOT_CONVERGED, SINGULAR = range(6)
+STATUS_OK = (OK_RESIDUAL, OK_INCREMENT)
+
+#: Entries of the control vector c.
+CONTROL = ("dt", "rtol", "xtol", "length_scale", "floor", "max_iterations", "scheme_0", "scheme_1")
+
+
+#: Rows of ``Work.v`` (vectors over the dofs) and of ``Work.el`` (element arrays), named for their usual
+#: contents; a scheme documents what it keeps where. Why packed: every array of a struct argument costs
+#: compile time in every kernel that takes the struct (≈ 10 ms per array and function, measured).
+Q, Q2, DV, DV2, FINT, FINT2, INERTIA, INERTIA2, FULL, FULL2, FN, AUX, AUX2, AUX3, AUX4, AUX5 = range(16)
+N_VECTORS = 16
+STRESS, STRESS2, STRESS_N, DSTRAIN, DSTRAIN2 = range(5)
+N_ELEMENT_ARRAYS = 5
+
+
+class Work(NamedTuple):
+    """Work arrays of one run, reused by every step (nx unknowns, nd dofs, ne elements, b half bandwidth).
+
+    x, rhs [nx] the unknowns and the residual (band order); ab [nx, 3b+1] the Newton matrix; ipiv [nx];
+    hist [max_iterations + 2] residual norms; kl [1] the half bandwidth of x's system; v [16, nd] vectors
+    (rows :data:`Q` …); el [5, ne, 3] element arrays (rows :data:`STRESS` …); r6 [8, 1, 6], r7 [2, 1, 7],
+    r3 [2, 1, 3] element rows; Ke [2, 6, 6], Kb [1, 12, 12] element matrices (scratch)."""
+
+    x: np.ndarray
+    rhs: np.ndarray
+    ab: np.ndarray
+    ipiv: np.ndarray
+    hist: np.ndarray
+    kl: np.ndarray
+    v: np.ndarray
+    el: np.ndarray
+    r6: np.ndarray
+    r7: np.ndarray
+    r3: np.ndarray
+    Ke: np.ndarray
+    Kb: np.ndarray
+
+
+def make_work(nx: int, kl: int, nd: int, ne: int, max_iterations: int) -> Work:
+    """Zeroed :class:`Work` for nx unknowns of half bandwidth kl on a model of nd dofs and ne elements."""
+    z = np.zeros
+    return Work(
+        x=z(nx),
+        rhs=z(nx),
+        ab=z((nx, 3 * kl + 1)),
+        ipiv=z(nx, dtype=np.int64),
+        hist=z(max_iterations + 2),
+        kl=np.array([kl], dtype=np.int64),
+        v=z((N_VECTORS, nd)),
+        el=z((N_ELEMENT_ARRAYS, ne, 3)),
+        r6=z((8, 1, 6)),
+        r7=z((2, 1, 7)),
+        r3=z((2, 1, 3)),
+        Ke=z((2, 6, 6)),
+        Kb=z((1, 12, 12)),
+    )
+
+
+@njit(cache=True, inline="always")
+def predicted_converged(hist, nh, target):  # pragma: no cover
+    """Whether the residual after the coming correction is expected far below ``target``, from the last
+    two residual norms under Newton's quadratic rate (r₊ ≈ r³/r₋²). The evaluation after such a correction
+    skips the matrix (≈ 60 % of an element pass at N ≥ 1 000) and is repeated with it if the guess
+    fails; the iterates are the same either way."""
+    if nh < 2:
+        return False
+    r, r_prev = hist[nh - 1], hist[nh - 2]
+    if not (r_prev > 0.0) or r >= r_prev:
+        return False
+    return r * (r / r_prev) ** 2 <= 1e-2 * target
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def newton(evaluate, m, w, s, c):  # pragma: no cover
+    """Solve the step's R(x) = 0 from the start ``w.x``; on return w.x holds the solution and the buffers
+    the scheme's evaluate wrote hold its last evaluation (at the solution). Returns (status, linear solves,
+    number of residual norms in w.hist, force scale F of the last evaluation)."""
+    rtol, xtol, ls, floor = c[1], c[2], c[3], c[4]
+    max_it = int(c[5])
+    kl = w.kl[0]
+    nx = w.x.shape[0]
+    nh = 0
+    iterations = 0
+    status = NOT_CONVERGED
+    scale = 0.0
+    # runtime booleans, not literals: a literal True/False argument would compile evaluate once per value
+    full = max_it >= 0
+    need = full
+    for it in range(max_it + 1):
+        res, scale = evaluate(m, w, s, c, need)
+        if not need and res > max(rtol * scale, floor) and it < max_it and np.isfinite(res):
+            res, scale = evaluate(m, w, s, c, full)  # predicted converged, but not: again, with the matrix
+        w.hist[nh] = res
+        nh += 1
+        if not np.isfinite(res):
+            status = NOT_FINITE_RESIDUAL
+            break
+        if res <= max(rtol * scale, floor):
+            status = OK_RESIDUAL
+            break
+        if it == max_it:
+            break
+        need = not predicted_converged(w.hist, nh, max(rtol * scale, floor))
+        for i in range(nx):
+            w.rhs[i] = -w.rhs[i]
+        if gbtrf(w.ab, kl, kl, w.ipiv) > 0:
+            status = SINGULAR
+            break
+        gbtrs(w.ab, kl, kl, w.ipiv, w.rhs)
+        iterations += 1
+        dxmax = 0.0
+        finite = True
+        for i in range(nx):
+            d = w.rhs[i]
+            if not np.isfinite(d):
+                finite = False
+            dxmax = max(dxmax, abs(d))
+            w.x[i] += d
+        if not finite:
+            status = NOT_FINITE_CORRECTION
+            break
+        if dxmax <= xtol * ls and res <= max(1e3 * rtol * scale, 1e3 * floor):
+            res, scale = evaluate(m, w, s, c, not full)
+            w.hist[nh] = res
+            nh += 1
+            status = OK_INCREMENT
+            break
+    return status, iterations, nh, scale
+
+
+def raise_for_status(status: int, info: NewtonInfo, options: NewtonOptions) -> None:
+    """Set ``info.converged_by`` or raise the :class:`NewtonFailure` of :func:`newton_solve` for a status."""
+    n = len(info.residuals)
+    if status == OK_RESIDUAL:
+        info.converged_by = "residual"
+    elif status == OK_INCREMENT:
+        info.converged_by = "increment"
+    elif status == NOT_FINITE_RESIDUAL:
+        raise NewtonFailure(f"residual is not finite (NaN or Inf) at iteration {n - 1}", info)
+    elif status in (NOT_FINITE_CORRECTION, SINGULAR):
+        raise NewtonFailure(f"Newton correction is not finite at iteration {n - 1} (singular tangent?)", info)
+    else:
+        raise not_converged(options, info)

@@ -1,0 +1,278 @@
+"""The compiled time loop: many steps of any scheme per compiled call.
+
+A scheme's compiled form is three kernels over a :class:`~reissner.assembly.compiled.CompiledModel` m, the
+Newton work arrays w (:class:`~reissner.solvers.compiled_newton.Work`), the step data s (:class:`StepData`)
+and the control vector c (:data:`~reissner.solvers.compiled_newton.CONTROL`):
+
+- ``predict(m, w, s, c)``: the Newton start ``w.x`` and the round-off floor ``c[4]`` of the step from
+  (q_n, v_n, a_n); anything per step the residual needs (for example f_int(q_n));
+- ``evaluate(m, w, s, c, need_matrix) -> (‖R‖∞, F)``: the residual and tangent (see
+  :mod:`reissner.solvers.compiled_newton`);
+- ``finish(m, w, s, c)``: the new state (rows Q1, V1, A1 of s.state), the reactions (row REACT), s.acc =
+  (work f·Δq of the scheme's loads with gravity, reaction work, D_α, D_β) (J) and the step's algorithmic
+  resultants ``w.el[STRESS2]`` [ne, 3] from the converged evaluation.
+
+:func:`drive` is the only loop: per step the loads at the scheme's load times (``factors @ table +
+gravity``), the constrained values, predict → Newton → finish, the running sums (gravity's work removed:
+it is part of the energy as V_g), the Newton counters and, on saved steps, the record (q, v, reactions,
+resultants, T, V, V_g, P, H and the sums) from :func:`~reissner.assembly.compiled.measures`. A scheme's
+entry kernel is ``drive`` with its three kernels, compiled and cached per scheme
+(:func:`reissner.integrators.base.chunk_entry` documents the three lines it takes). Nothing is allocated
+per step and no BLAS is called.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from reissner.assembly.compiled import CompiledModel, measures
+from reissner.model.timefunctions import Constant, Hat, PiecewiseLinear, Ramp, RectangularPulse
+from reissner.solvers.compiled_newton import OK_INCREMENT, OK_RESIDUAL, make_work, newton
+from reissner.solvers.newton import NewtonOptions
+
+__all__ = ["StepData", "drive", "ChunkRunner", "CompiledScheme", "RECORD_SCALARS"]
+
+#: Columns of the per-record scalar output.
+RECORD_SCALARS = ("T", "V", "Vg", "px", "py", "H", "work", "work_reactions", "d_alpha", "d_beta")
+
+
+#: Rows of ``StepData.state``.
+QN, VN, AN, Q1, V1, A1, REACT = range(7)
+
+
+class StepData(NamedTuple):
+    """One step's input and output (nd dofs, nc constrained, nf load times of the scheme).
+
+    state [7, nd]: rows :data:`QN`, :data:`VN`, :data:`AN` the state at t_n (AN: the accelerations of
+    schemes that carry them, else unused), :data:`Q1`, :data:`V1`, :data:`A1` the new state, :data:`REACT`
+    the constraint forces (zero on free dofs) (N, N m); loads [nf, nd] the external force (gravity
+    included) at the scheme's load times (N, N m); cvals [2, nc] the constrained dofs' values at
+    t_n + Δt/2 and t_n + Δt; par the scheme's parameters; acc [4] the step's work, reaction work, D_α,
+    D_β (J); rows [k, nd] int64 the row of each free dof's unknown(s) in x (−1 constrained): row 0 the
+    band row of the assembly's system, further rows those of a scheme with more unknowns per dof
+    (:attr:`CompiledScheme.rows`)."""
+
+    state: np.ndarray
+    loads: np.ndarray
+    cvals: np.ndarray
+    par: np.ndarray
+    acc: np.ndarray
+    rows: np.ndarray
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def drive(
+    predict, evaluate, finish, m, w, s, c, hs, factors, cvtab, ipar, sums, counts, per_step, rec
+):  # pragma: no cover
+    """Steps k = 0 … len(hs) − 1 of lengths hs (s) from the state in rows QN, VN, AN of s.state (updated
+    in place).
+
+    factors [K, nf, nl] the load factors at each step's load times; cvtab [K or 1, 2, nc] the constrained
+    values at t_n + Δt/2 and t_n + Δt; ipar = (first step, save_every, n_steps, 1 if cvtab has a row per
+    step (prescribed motion), 0 if s.cvals holds the constant values); sums [4] (work, reaction work,
+    D_α, D_β) and counts [4] (steps, total, max, last Newton iterations) running, in place; per_step =
+    (its [K], counts [K, 4], sums [K, 4], (number of residual norms in w.hist, Newton status) of the
+    latest step [2]); rec = (q, v, a, reactions [R, nd], resultants
+    [R, ne, 3], scalars [R, 10]) per saved step. Returns (steps done, status of the step that stopped the
+    chunk or −1, its Newton iterations)."""
+    step0, save_every, n_steps, varying = ipar[0], ipar[1], ipar[2], ipar[3]
+    its_out, cnt_out, sums_out, nhist = per_step
+    rec_q, rec_v, rec_a, rec_r, rec_res, rec_sc = rec
+    st = s.state
+    qn, vn, an, q1, v1, a1, react = st[QN], st[VN], st[AN], st[Q1], st[V1], st[A1], st[REACT]
+    nd = qn.shape[0]
+    nl = m.table.shape[0]
+    nfr = s.loads.shape[0]
+    nrec = 0
+    for k in range(hs.shape[0]):
+        c[0] = hs[k]
+        for f in range(nfr):
+            for g in range(nd):
+                t = 0.0
+                for i in range(nl):
+                    t += factors[k, f, i] * m.table[i, g]
+                s.loads[f, g] = t + m.grav[g]
+        if varying:
+            for r in range(2):
+                for j in range(cvtab.shape[2]):
+                    s.cvals[r, j] = cvtab[k, r, j]
+        predict(m, w, s, c)
+        status, its, nh, scale = newton(evaluate, m, w, s, c)
+        nhist[0] = nh
+        nhist[1] = status
+        c[7] = scale
+        if status != OK_RESIDUAL and status != OK_INCREMENT:
+            return k, status, its
+        finish(m, w, s, c)
+        wg = 0.0
+        for g in range(nd):
+            wg += m.grav[g] * (q1[g] - qn[g])
+        sums[0] += s.acc[0] - wg  # gravity's work is the change of its potential, part of the energy
+        sums[1] += s.acc[1]
+        sums[2] += s.acc[2]
+        sums[3] += s.acc[3]
+        for g in range(nd):
+            qn[g] = q1[g]
+            vn[g] = v1[g]
+            an[g] = a1[g]
+        counts[0] += 1
+        counts[1] += its
+        counts[2] = max(counts[2], its)
+        counts[3] = its
+        its_out[k] = its
+        for i in range(4):
+            cnt_out[k, i] = counts[i]
+            sums_out[k, i] = sums[i]
+        step = step0 + k
+        if step % save_every == 0 or step == n_steps:
+            for g in range(nd):
+                rec_q[nrec, g] = qn[g]
+                rec_v[nrec, g] = vn[g]
+                rec_a[nrec, g] = an[g]
+                rec_r[nrec, g] = react[g]
+            sc = rec_sc[nrec]
+            measures(m, qn, vn, rec_res[nrec], sc)
+            for i in range(4):
+                sc[6 + i] = sums[i]
+            nrec += 1
+    return hs.shape[0], -1, 0
+
+
+# Time functions whose call on an array of times is elementwise their call on each time (arithmetic, clip,
+# where and interp only): tabulated in one call. Others (sin, cos, user callables) are called per time.
+_VECTORISED = (Constant, Ramp, RectangularPulse, Hat, PiecewiseLinear)
+
+
+def load_factors(time_functions, times: np.ndarray, out: np.ndarray) -> None:
+    """out[..., i] = float(time_functions[i](times[...])) (the factors of ``Assembly.external_force``)."""
+    for i, tf in enumerate(time_functions):
+        if type(tf) in _VECTORISED:
+            out[..., i] = tf(times)
+        else:
+            out[..., i] = np.vectorize(lambda t, tf=tf: float(tf(t)))(times)
+
+
+@dataclass(frozen=True)
+class CompiledScheme:
+    """A scheme's compiled form: its chunk entry kernel (``drive`` with its predict, evaluate and finish),
+    its parameter vector, its load times as fractions of the step (t_n + f Δt), and, for a scheme whose
+    unknowns are not q_{n+1} on the free dofs, ``system`` the :class:`~reissner.solvers.linear.LinearSystem`
+    of its unknowns (None: the assembly's) and ``rows`` [k, nd] int64 the row in x of each free dof's
+    unknowns (None: the assembly's band rows)."""
+
+    entry: object
+    par: tuple
+    load_fractions: tuple
+    system: object = None
+    rows: object = None
+
+
+class ChunkRunner:
+    """Buffers of the compiled loop for one run of one scheme on one assembly: steps of dt (the last of
+    h_last, step n_steps), save_every, chunks of up to ``capacity`` steps. :meth:`run` allocates nothing
+    per step."""
+
+    def __init__(
+        self,
+        assembly,
+        m: CompiledModel,
+        scheme: CompiledScheme,
+        newton: NewtonOptions,
+        dt: float,
+        h_last: float,
+        n_steps: int,
+        save_every: int,
+        capacity: int,
+    ):
+        self.asm, self.m, self.scheme = assembly, m, scheme
+        self.dt, self.h_last, self.n_steps = float(dt), float(h_last), int(n_steps)
+        self.capacity = k = int(capacity)
+        nd, ne = assembly.n_dofs, m.props.shape[0]
+        system = assembly.system if scheme.system is None else scheme.system
+        self.work = make_work(system.n, system.bandwidth, nd, ne, newton.max_iterations)
+        nfr = len(scheme.load_fractions)
+        self.fractions = np.array(scheme.load_fractions, dtype=float)
+        nc = m.constrained.size
+        z = np.zeros
+        self.data = StepData(
+            state=z((7, nd)),
+            loads=z((nfr, nd)),
+            cvals=z((2, nc)),
+            par=np.array(scheme.par, dtype=float),
+            acc=z(4),
+            rows=np.ascontiguousarray(m.band_of[None] if scheme.rows is None else scheme.rows, np.int64),
+        )
+        self.c = np.array(
+            [dt, newton.rtol, newton.xtol, assembly.length_scale, 0.0, newton.max_iterations, 0.0, 0.0]
+        )
+        self.time_functions = list(assembly._time_functions)
+        self.prescribed = assembly.prescribed.size > 0
+        if self.prescribed:
+            self.cvtab = z((k, 2, nc))
+        else:
+            cv = assembly.constrained_values(0.0)
+            self.cvtab = np.stack([cv, cv])[None].copy()
+            self.data.cvals[:] = self.cvtab[0]
+        self.hs, self.times = z(k), z(k + 1)
+        self.factors = z((k, nfr, m.table.shape[0]))
+        self.ipar = np.array([0, save_every, n_steps, int(self.prescribed)], dtype=np.int64)
+        r = k // save_every + 2
+        self.its = z(k, dtype=np.int64)
+        self.cnt = z((k, 4), dtype=np.int64)
+        self.sums_out = z((k, 4))
+        self.nhist = z(2, dtype=np.int64)
+        self.rec_q, self.rec_v, self.rec_a, self.rec_r = z((r, nd)), z((r, nd)), z((r, nd)), z((r, nd))
+        self.rec_res = z((r, ne, 3))
+        self.rec_sc = z((r, len(RECORD_SCALARS)))
+
+    def run(self, q, v, a, t, first, count, sums, counts, h=None):
+        """Steps first … first + count − 1 (count ≤ capacity) from (q, v, a) at time t (s); q, v, a, sums
+        [4] (work, reaction work, D_α, D_β) and counts [4] (steps, total, max, last Newton iterations) are
+        updated in place. ``h`` overrides the step length of a single step. Returns (steps done, status
+        of the failed step or −1, its Newton iterations). Per step k done: ``its[k]``, ``cnt[k]``,
+        ``sums_out[k]``, the end time ``times[k + 1]``; per saved step, in order, the ``rec_*`` rows;
+        ``data.state[REACT]`` the last step's reactions."""
+        asm = self.asm
+        hs = self.hs[:count]
+        hs[:] = self.dt
+        if h is not None:
+            hs[:] = h
+        elif first + count - 1 == self.n_steps:
+            hs[-1] = self.h_last
+        times = self.times[: count + 1]  # the running sum t + h + h + … (cumsum adds in sequence)
+        times[0] = t
+        times[1:] = hs
+        np.cumsum(times, out=times)
+        factors = self.factors[:count]
+        if self.time_functions:
+            at = times[:-1, None] + self.fractions[None, :] * hs[:, None]
+            load_factors(self.time_functions, at, factors)
+        cvtab = self.cvtab
+        if self.prescribed:
+            cvtab = self.cvtab[:count]
+            for k in range(count):
+                cvtab[k, 0] = asm.constrained_values(float(times[k]) + 0.5 * float(hs[k]))
+                cvtab[k, 1] = asm.constrained_values(float(times[k + 1]))
+        s = self.data
+        s.state[QN], s.state[VN], s.state[AN] = q, v, a
+        self.ipar[0] = first
+        done, status, its = self.scheme.entry(
+            self.m,
+            self.work,
+            s,
+            self.c,
+            hs,
+            factors,
+            cvtab,
+            self.ipar,
+            sums,
+            counts,
+            (self.its, self.cnt, self.sums_out, self.nhist),
+            (self.rec_q, self.rec_v, self.rec_a, self.rec_r, self.rec_res, self.rec_sc),
+        )
+        q[:], v[:], a[:] = s.state[QN], s.state[VN], s.state[AN]
+        return int(done), int(status), int(its)
