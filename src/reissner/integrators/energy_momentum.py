@@ -5,11 +5,16 @@ from __future__ import annotations
 import logging
 
 import numpy as np
+from numba import njit
 
 from reissner.assembly.assembler import Assembly
+from reissner.assembly.compiled import begin_matrix, gather_free, mass_times, residual_norms, round_off_floor
 from reissner.elements.energy_momentum import cayley_angle, em_force
+from reissner.elements.energy_momentum_numba import em_element_kernel
 from reissner.integrators.base import Integrator, State, StepInfo
 from reissner.integrators.midpoint import EnergyConserving
+from reissner.solvers.compiled_newton import FINT, FULL, INERTIA, INERTIA2, STRESS, STRESS2, Q
+from reissner.solvers.driver import A1, Q1, QN, REACT, V1, VN, drive
 from reissner.solvers.newton import NewtonFailure, NewtonInfo, NewtonOptions, newton_solve
 
 __all__ = ["EnergyMomentum"]
@@ -19,6 +24,126 @@ log = logging.getLogger(__name__)
 #: Newton iterates with |cos((Δθ₂ − Δθ₁)/2)| below this (an element's relative rotation increment within
 #: ~23° of ±π, the invariants' singularity) are rejected as having left the solution's basin.
 _GUARD = 0.2
+
+
+# ------------------------------------------------------------------------------------ compiled kernels
+# The step of EnergyMomentum on the compiled model (reissner.solvers.driver): unknowns x = (Δr, w) with
+# w = 2 tan(Δθ/2) on the free dofs (band order), R = (2/Δt²) M x − (2/Δt) M v_n + f_alg(x) − f_ext(t_{n+½}).
+# No parameters; one load time (t_{n+½}: s.loads[0]). Work vectors: Q the unknowns on all dofs (the
+# constrained ones set by the predictor), INERTIA2 M v_n, INERTIA the inertia term, FINT f_alg, FULL R.
+
+
+@njit(cache=True, error_model="numpy")
+def predict_em(m, w, s, c):  # pragma: no cover
+    """Predictor x = Δt v_n on the free dofs; the constrained dofs' unknowns of (value at t_n + Δt − q_n)
+    (Cayley parameters on rotations); M v_n; the floor."""
+    dt = c[0]
+    qn, vn = s.state[QN], s.state[VN]
+    x = w.v[Q]
+    for j in range(m.constrained.shape[0]):
+        g = m.constrained[j]
+        d = s.cvals[1, j] - qn[g]
+        x[g] = 2.0 * np.tan(0.5 * d) if m.is_rot[g] else d
+    for i in range(m.free.shape[0]):
+        g = m.free[i]
+        w.x[m.band_of[g]] = dt * vn[g]
+    mass_times(m, vn, w.v[INERTIA2])
+    c[4] = round_off_floor(m, qn, 2.0 / (dt * dt))
+
+
+@njit(cache=True, error_model="numpy")
+def evaluate_em(m, w, s, c, need):  # pragma: no cover
+    """R and, if need, the tangent (2/Δt²) M + ∂f_alg/∂x; (NaN, 0) for an iterate with an element's
+    |cos((Δθ₂ − Δθ₁)/2)| < _GUARD (from the Cayley parameters: (1 + w₁w₂/4)/√((1 + w₁²/4)(1 + w₂²/4)))."""
+    dt = c[0]
+    c2 = 2.0 / (dt * dt)
+    qn = s.state[QN]
+    x, fint, inertia, mvn, full = w.v[Q], w.v[FINT], w.v[INERTIA], w.v[INERTIA2], w.v[FULL]
+    load = s.loads[0]
+    gather_free(m, w.x, x)
+    nd = x.shape[0]
+    for g in range(nd):
+        fint[g] = 0.0
+        inertia[g] = m.pmass[g] * x[g]
+    if need:
+        begin_matrix(m, w.ab, c2)
+    edofs, emass, band_of = m.edofs, m.emass, m.band_of
+    kv = 2 * m.band[0]
+    ab = w.ab
+    qe, xe, fe, Ke = w.r6[0], w.r6[1], w.r6[2], w.Ke
+    stress = w.el[STRESS]
+    for e in range(edofs.shape[0]):
+        for a in range(6):
+            g = edofs[e, a]
+            qe[0, a] = qn[g]
+            xe[0, a] = x[g]
+        em_element_kernel(m.props, e, qe, xe, 0, need, fe, Ke, stress, 0)
+        w1, w2 = xe[0, 2], xe[0, 5]
+        if abs(1.0 + 0.25 * w1 * w2) < _GUARD * np.sqrt((1.0 + 0.25 * w1 * w1) * (1.0 + 0.25 * w2 * w2)):
+            return np.nan, 0.0  # an iterate near the invariants' singularity: Newton has left the basin
+        for a in range(6):
+            g = edofs[e, a]
+            fint[g] += fe[0, a]
+            t = 0.0
+            for b in range(6):
+                t += emass[e, a, b] * xe[0, b]
+            inertia[g] += t
+        if need:
+            for b in range(6):
+                col = band_of[edofs[e, b]]
+                if col < 0:
+                    continue
+                for a in range(6):
+                    row = band_of[edofs[e, a]]
+                    if row >= 0:
+                        ab[col, kv + row - col] += Ke[0, a, b] + c2 * emass[e, a, b]
+    cv = 2.0 / dt
+    for g in range(nd):
+        inertia[g] = c2 * inertia[g] - cv * mvn[g]
+        full[g] = inertia[g] + fint[g] - load[g]
+    return residual_norms(m, full, w.rhs, inertia, 1.0, fint, 1.0, load, 1.0, load, 1.0)
+
+
+@njit(cache=True, error_model="numpy")
+def finish_em(m, w, s, c):  # pragma: no cover
+    """q_{n+1} = q_n + (2 arctan(w/2) on rotations, Δr on translations), v_{n+1} = 2x/Δt − v_n, the
+    reactions (R on the constrained dofs), the work f_ext·x and the reactions' work; no dissipation."""
+    dt = c[0]
+    st = s.state
+    qn, vn, q1, v1, a1, react = st[QN], st[VN], st[Q1], st[V1], st[A1], st[REACT]
+    x, full = w.v[Q], w.v[FULL]
+    load = s.loads[0]
+    work = 0.0
+    for g in range(qn.shape[0]):
+        xg = x[g]
+        q1[g] = qn[g] + (2.0 * np.arctan(0.5 * xg) if m.is_rot[g] else xg)
+        v1[g] = 2.0 * xg / dt - vn[g]
+        a1[g] = 0.0
+        react[g] = 0.0
+        work += load[g] * xg
+    work_r = 0.0
+    for j in range(m.constrained.shape[0]):
+        g = m.constrained[j]
+        react[g] = full[g]
+        work_r += full[g] * x[g]
+    stress, out = w.el[STRESS], w.el[STRESS2]
+    for e in range(stress.shape[0]):
+        for k in range(3):
+            out[e, k] = stress[e, k]
+    s.acc[0] = work
+    s.acc[1] = work_r
+    s.acc[2] = 0.0
+    s.acc[3] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def chunk_energy_momentum(
+    m, w, s, c, hs, factors, cvtab, ipar, sums, counts, per_step, rec
+):  # pragma: no cover
+    return drive(
+        predict_em, evaluate_em, finish_em,
+        m, w, s, c, hs, factors, cvtab, ipar, sums, counts, per_step, rec,
+    )  # fmt: skip
 
 
 class EnergyMomentum(Integrator):
@@ -34,9 +159,25 @@ class EnergyMomentum(Integrator):
     and ``ΔH = Δt (Σ r_m × F + Σ M)``; without load E, P and H are conserved. Second order; no numerical
     dissipation. Fixed rotations have w = 0, prescribed ones w = 2 tan(Δθ/2). Limits: |Δθ_i| < π per step
     (always, by the Cayley map) and relative rotation increments |Δθ₂ − Δθ₁| < π per element and step.
+
+    On the compiled model (banded system, linear elements, no follower loads) the step runs in the compiled
+    loop (kernels ``predict_em``, ``evaluate_em``, ``finish_em``; :func:`reissner.simulate` in chunks,
+    :meth:`step` one step at a time); the numpy path (:meth:`residual`) is the reference and the EC
+    restart of a failed Newton solve.
     """
 
     name = "energy-momentum"
+    kernel = chunk_energy_momentum
+    load_fractions = (0.5,)
+
+    def kernel_parameters(self) -> tuple:
+        return ()
+
+    def compiled(self, assembly: Assembly):
+        """The compiled form (:meth:`Integrator.compiled`); refuses springs like :meth:`init`."""
+        if getattr(assembly, "has_springs", False):
+            assembly.require_linear_elements("energy-momentum")
+        return super().compiled(assembly)
 
     def init(self, assembly: Assembly, state: State) -> State:
         """Refuses higher-order elements and springs (the scheme is derived for the 2-node element)."""
@@ -116,15 +257,28 @@ class EnergyMomentum(Integrator):
     def step(
         self, assembly: Assembly, state: State, dt: float, newton: NewtonOptions
     ) -> tuple[State, StepInfo]:
+        """One step: compiled where the model has a compiled form, else by :meth:`residual`; if Newton from
+        the predictor Δt v_n fails (either way), again from the EC step's solution
+        (:meth:`_restart_from_ec`)."""
         free = assembly.free
+        failed = None
+        try:  # the compiled step (None where the model or the element kernel has no compiled form)
+            fast = self.compiled_step(assembly, state, dt, newton)
+        except NewtonFailure as exc:
+            fast, failed = None, exc.info
+        if fast is not None:
+            return fast
         fun = self.residual(assembly, state, dt)
         floor = assembly.force_floor + assembly.inertia_floor(2.0 / (dt * dt))
-        try:
-            xf, info = newton_solve(
-                fun, dt * state.v[free], assembly.system, newton, assembly.length_scale, floor
-            )
-        except NewtonFailure as exc:
-            xf, info = self._restart_from_ec(assembly, state, dt, newton, fun, floor, exc.info)
+        if failed is None:
+            try:
+                xf, info = newton_solve(
+                    fun, dt * state.v[free], assembly.system, newton, assembly.length_scale, floor
+                )
+            except NewtonFailure as exc:
+                failed = exc.info
+        if failed is not None:  # Newton from the explicit predictor failed (compiled or not)
+            xf, info = self._restart_from_ec(assembly, state, dt, newton, fun, floor, failed)
         x = fun.x_template.copy()
         x[free] = xf
         out, full = fun.last
