@@ -5,16 +5,252 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from numba import njit
 
 from reissner.assembly.assembler import Assembly
+from reissner.assembly.compiled import compiled_reason, mass_times, round_off_floor
+from reissner.elements.energy_decaying2_numba import ed2_dissipation, ed2_element_kernel
 from reissner.elements.linear import AlgorithmicForce, ElementData, algorithmic_force, element_strains
 from reissner.elements.linear_numba import G0X, G0Y, algorithmic_force_compiled, element_properties
 from reissner.integrators.base import Integrator, State, StepInfo
 from reissner.model._validate import check_finite, check_nonnegative
+from reissner.solvers.compiled_newton import (
+    AUX,
+    AUX2,
+    AUX3,
+    AUX4,
+    DSTRAIN,
+    DV,
+    DV2,
+    FINT,
+    FINT2,
+    FULL,
+    FULL2,
+    INERTIA,
+    INERTIA2,
+    Q2,
+    STRESS,
+    STRESS2,
+    STRESS_N,
+    Q,
+)
+from reissner.solvers.driver import A1, Q1, QN, REACT, V1, VN, CompiledScheme, drive
 from reissner.solvers.linear import LinearSystem
-from reissner.solvers.newton import NewtonOptions, newton_solve
+from reissner.solvers.newton import NewtonFailure, NewtonOptions, newton_solve
 
 __all__ = ["EnergyDecaying2"]
+
+
+# ------------------------------------------------------------------------------------ compiled kernels
+# The step of EnergyDecaying2 on the compiled model (reissner.solvers.driver): unknowns (q_a, q_b) on the
+# free dofs, x-rows s.rows[0] (q_a) and s.rows[1] (q_b) of the stage system (EnergyDecaying2.stage_system);
+# residual rows R_a at q_a's row, R_b at q_b's. par = (α, β); loads at t_n + Δt/4, t_n + 3Δt/4 (s.loads
+# rows 0, 1); constrained q_a, q_b at s.cvals rows 0, 1. Work vectors: Q, Q2 q_a, q_b; DV, DV2 v_a, v_b;
+# AUX, AUX2 v_a − v_n, v_b − v_a; INERTIA, INERTIA2 M(v_a − v_n)/h_s, M(v_b − v_a)/h_s; FINT, FINT2 the
+# stage forces F_a, F_b; FULL, FULL2 the stage residuals R_a, R_b (all dofs); AUX3, AUX4 ε and M ε (finish).
+# Element arrays: STRESS, STRESS_N the stage resultants σ_a, σ_b, DSTRAIN δS, STRESS2 ½(σ_a + σ_b). Scratch:
+# r6[0:3] the element's (q_n, q_a, q_b), r6[3:5] its (f_a, f_b), r6[5:7] the EC kernel's rows, r7[0] the
+# shifted property row, r3[0] the EC strain increments, Ke the b-stage EC tangents, Kb the 12×12 block.
+# c[6] the load scale max(|f₁|, |f₂|) over the free dofs.
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _stage_mass(beta, hs):  # pragma: no cover
+    """The stage mass coefficients (EnergyDecaying2._stage_coefficients): ∂(R_a, R_b)/∂(q_a, q_b) per unit
+    mass (1/s²), row-major (aa, ab, ba, bb)."""
+    d = (0.25 + 2.0 * beta) * hs * hs
+    return 0.5 / d, beta / d, -1.5 / d, (0.5 + beta) / d
+
+
+@njit(cache=True, error_model="numpy")
+def predict_ed2(m, w, s, c):  # pragma: no cover
+    """Constant-velocity predictor q_a = q_n + h_s v_n, q_b = q_n + Δt v_n (constrained dofs at their
+    values at t_n + Δt/2 and t_n + Δt); the load scale c[6]; the floor for the largest stage coefficient."""
+    dt, beta = c[0], s.par[1]
+    hs = 0.5 * dt
+    qn, vn = s.state[QN], s.state[VN]
+    qa, qb = w.v[Q], w.v[Q2]
+    row_a, row_b = s.rows[0], s.rows[1]
+    for g in range(qn.shape[0]):
+        qa[g] = qn[g] + hs * vn[g]
+        qb[g] = qn[g] + dt * vn[g]
+    for j in range(m.constrained.shape[0]):
+        g = m.constrained[j]
+        qa[g] = s.cvals[0, j]
+        qb[g] = s.cvals[1, j]
+    sc = 0.0
+    for i in range(m.free.shape[0]):
+        g = m.free[i]
+        w.x[row_a[g]] = qa[g]
+        w.x[row_b[g]] = qb[g]
+        sc = max(sc, abs(s.loads[0, g]), abs(s.loads[1, g]))
+    c[6] = sc
+    c[4] = round_off_floor(m, qn, max(1.5, 0.5 + beta) / ((0.25 + 2.0 * beta) * hs * hs))
+
+
+@njit(cache=True, error_model="numpy")
+def evaluate_ed2(m, w, s, c, need):  # pragma: no cover
+    """R_a = M(v_a − v_n)/h_s + F_a − f₁, R_b = M(v_b − v_a)/h_s + F_b − f₂ with the stage velocities in
+    closed form (EnergyDecaying2.velocities) and the stage forces of
+    :func:`~reissner.elements.energy_decaying2_numba.ed2_element_kernel`; tangent its 12×12 block plus the
+    stage mass coefficients times the consistent element mass and, on each free dof's (a, b) pair, the
+    point mass."""
+    dt, alpha, beta = c[0], s.par[0], s.par[1]
+    hs = 0.5 * dt
+    st = s.state
+    qn, vn = st[QN], st[VN]
+    v = w.v
+    qa, qb, va, vb, da, db = v[Q], v[Q2], v[DV], v[DV2], v[AUX], v[AUX2]
+    fa_, fb_, ina, inb, full_a, full_b = v[FINT], v[FINT2], v[INERTIA], v[INERTIA2], v[FULL], v[FULL2]
+    rows = s.rows
+    row_a, row_b = rows[0], rows[1]
+    pmass, edofs, emass = m.pmass, m.edofs, m.emass
+    for i in range(m.free.shape[0]):
+        g = m.free[i]
+        qa[g] = w.x[row_a[g]]
+        qb[g] = w.x[row_b[g]]
+    det = 0.25 + 2.0 * beta
+    for g in range(qn.shape[0]):
+        r1 = (qa[g] - qn[g]) / hs - 0.5 * vn[g] + beta * vn[g]
+        r2 = (qb[g] - qa[g]) / hs - beta * vn[g]
+        va[g] = ((0.5 + beta) * r1 + beta * r2) / det
+        vb[g] = ((0.5 + 2.0 * beta) * r2 - (0.5 - 2.0 * beta) * r1) / det
+        da[g] = va[g] - vn[g]
+        db[g] = vb[g] - va[g]
+        ina[g] = pmass[g] * da[g]
+        inb[g] = pmass[g] * db[g]
+        fa_[g] = 0.0
+        fb_[g] = 0.0
+    caa, cab, cba, cbb = _stage_mass(beta, hs)
+    ab = w.ab
+    kl = w.kl[0]
+    kv = 2 * kl
+    if need:
+        for j in range(ab.shape[0]):
+            for r in range(kl, ab.shape[1]):
+                ab[j, r] = 0.0
+        for i in range(m.free.shape[0]):
+            g = m.free[i]
+            p = pmass[g]
+            if p != 0.0:
+                ia, ib = row_a[g], row_b[g]
+                ab[ia, kv] += caa * p
+                ab[ib, kv + ia - ib] += cab * p
+                ab[ia, kv + ib - ia] += cba * p
+                ab[ib, kv] += cbb * p
+    xn, xa, xb, fa, fb = w.r6[0], w.r6[1], w.r6[2], w.r6[3], w.r6[4]
+    fs = w.r6[5:7].reshape((2, 6))
+    ps, ds, Ks, K = w.r7[0], w.r3[0], w.Ke, w.Kb
+    sig_a, sig_b, dS = w.el[STRESS], w.el[STRESS_N], w.el[DSTRAIN]
+    z = edofs.shape[0] * 0  # row 0 of the scratch as a runtime int: a literal 0 compiles the kernel once more
+    for e in range(edofs.shape[0]):
+        d = edofs[e]
+        for k in range(6):
+            g = d[k]
+            xn[0, k] = qn[g]
+            xa[0, k] = qa[g]
+            xb[0, k] = qb[g]
+        ed2_element_kernel(
+            m.props, e, xn, xa, xb, z, alpha, need, fa, fb, K, sig_a, sig_b, dS, z, ps, fs, ds, Ks
+        )
+        for k in range(6):
+            g = d[k]
+            fa_[g] += fa[0, k]
+            fb_[g] += fb[0, k]
+            ta = 0.0
+            tb = 0.0
+            for j in range(6):
+                me = emass[e, k, j]
+                ta += me * da[d[j]]
+                tb += me * db[d[j]]
+            ina[g] += ta
+            inb[g] += tb
+        if need:
+            for lc in range(12):
+                jc = lc // 6
+                col = rows[jc, d[lc - 6 * jc]]
+                if col < 0:
+                    continue
+                for lr in range(12):
+                    jr = lr // 6
+                    row = rows[jr, d[lr - 6 * jr]]
+                    if row < 0:
+                        continue
+                    if jr == 0:
+                        cm = caa if jc == 0 else cab
+                    else:
+                        cm = cba if jc == 0 else cbb
+                    ab[col, kv + row - col] += K[0, lr, lc] + cm * emass[e, lr - 6 * jr, lc - 6 * jc]
+    for g in range(qn.shape[0]):
+        ina[g] = ina[g] / hs
+        inb[g] = inb[g] / hs
+        full_a[g] = ina[g] + fa_[g] - s.loads[0, g]
+        full_b[g] = inb[g] + fb_[g] - s.loads[1, g]
+    res = 0.0
+    sc = c[6]
+    for i in range(m.free.shape[0]):
+        g = m.free[i]
+        ra, rb = full_a[g], full_b[g]
+        w.rhs[row_a[g]] = ra
+        w.rhs[row_b[g]] = rb
+        res = max(res, abs(ra), abs(rb))
+        if ra != ra or rb != rb:
+            res = np.nan
+        sc = max(sc, abs(ina[g]), abs(inb[g]), abs(fa_[g]), abs(fb_[g]))
+    return res, sc
+
+
+@njit(cache=True, error_model="numpy")
+def finish_ed2(m, w, s, c):  # pragma: no cover
+    """q_{n+1} = q_b, v_{n+1} = v_b; reactions ½(R_a + R_b) on the constrained dofs and their work
+    R_a·(q_a − q_n) + R_b·(q_b − q_a); the work f₁·(q_a − q_n) + f₂·(q_b − q_a); D_α = α Σ L δSᵀCδS,
+    D_β = β εᵀMε (ε = v_b − 2v_a + v_n); the resultants ½(σ_a + σ_b)."""
+    alpha, beta = s.par[0], s.par[1]
+    st = s.state
+    qn, vn, q1, v1, a1, react = st[QN], st[VN], st[Q1], st[V1], st[A1], st[REACT]
+    v = w.v
+    qa, qb, va, vb, full_a, full_b = v[Q], v[Q2], v[DV], v[DV2], v[FULL], v[FULL2]
+    eps, meps = v[AUX3], v[AUX4]
+    work_a = 0.0
+    work_b = 0.0
+    for g in range(qn.shape[0]):
+        work_a += s.loads[0, g] * (qa[g] - qn[g])
+        work_b += s.loads[1, g] * (qb[g] - qa[g])
+        eps[g] = vb[g] - 2.0 * va[g] + vn[g]
+    for g in range(qn.shape[0]):
+        q1[g] = qb[g]
+        v1[g] = vb[g]
+        a1[g] = 0.0
+        react[g] = 0.0
+    work_ra = 0.0
+    work_rb = 0.0
+    for j in range(m.constrained.shape[0]):
+        g = m.constrained[j]
+        react[g] = 0.5 * (full_a[g] + full_b[g])
+        work_ra += full_a[g] * (qa[g] - qn[g])
+        work_rb += full_b[g] * (qb[g] - qa[g])
+    mass_times(m, eps, meps)
+    d_beta = 0.0
+    for g in range(qn.shape[0]):
+        d_beta += eps[g] * meps[g]
+    sig_a, sig_b, out = w.el[STRESS], w.el[STRESS_N], w.el[STRESS2]
+    for e in range(out.shape[0]):
+        for k in range(3):
+            out[e, k] = 0.5 * (sig_a[e, k] + sig_b[e, k])
+    s.acc[0] = work_a + work_b
+    s.acc[1] = work_ra + work_rb
+    s.acc[2] = alpha * ed2_dissipation(m.props, w.el[DSTRAIN])
+    s.acc[3] = beta * d_beta
+
+
+@njit(cache=True, error_model="numpy")
+def chunk_energy_decaying2(
+    m, w, s, c, hs, factors, cvtab, ipar, sums, counts, per_step, rec
+):  # pragma: no cover
+    return drive(
+        predict_ed2, evaluate_ed2, finish_ed2,
+        m, w, s, c, hs, factors, cvtab, ipar, sums, counts, per_step, rec,
+    )  # fmt: skip
 
 
 def _increment_operator(data: ElementData, qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
@@ -89,10 +325,13 @@ class EnergyDecaying2(Integrator):
     so without load the energy never increases. Second order for any α, β ≥ 0; damping ratio
     ``(α+β)Ω³/32``; ``ρ∞ = max(|1−8α|/(1+8α), |1−8β|/(1+8β))``. α = β = 0 is EC over two half-steps.
     Linear momentum is exact, angular momentum is not (inherited from EC).
-    Cost: one coupled 2n solve per step (about 2–3 EC steps at the same Δt).
+    Cost: one coupled 2n solve per step; in the compiled loop (kernels at the top of this module) 2.0×,
+    3.4× and 4.4× an EC step at 10, 100 and 1 000 elements (flying beam, Δt = 0.01).
     """
 
     name = "energy-decaying-2"
+    kernel = chunk_energy_decaying2
+    load_fractions = (0.25, 0.75)
 
     def __init__(self, alpha: float = 0.05, beta: float = 0.05):
         check_nonnegative("alpha", alpha)
@@ -101,6 +340,7 @@ class EnergyDecaying2(Integrator):
         self.beta = float(beta)
         self._cache: tuple | None = None  # (assembly, 2n system, stage dof table)
         self._mass_cache: tuple | None = None  # (assembly, h_s, mass storage of the 2n system)
+        self._rows_cache: tuple | None = None  # (2n system, x-rows [2, n_dofs] of its unknowns)
 
     @classmethod
     def from_rho_inf(cls, rho_inf: float) -> EnergyDecaying2:
@@ -132,6 +372,33 @@ class EnergyDecaying2(Integrator):
             self._cache = (assembly, system, table)
             self._mass_cache = None
         return self._cache[1], self._cache[2]
+
+    def kernel_parameters(self) -> tuple:
+        return (self.alpha, self.beta)
+
+    def stage_rows(self, assembly: Assembly) -> np.ndarray:
+        """[2, n_dofs] int64: the row in the (renumbered) stage system of each free dof's q_a (row 0) and
+        q_b (row 1) unknowns, −1 on constrained dofs."""
+        system, _ = self.stage_system(assembly)
+        if self._rows_cache is None or self._rows_cache[0] is not system:
+            rows = np.full((2, assembly.n_dofs), -1, dtype=np.int64)
+            nf = assembly.free.size
+            rows[0, assembly.free] = system.band_dof[0 : 2 * nf : 2]
+            rows[1, assembly.free] = system.band_dof[1 : 2 * nf : 2]
+            self._rows_cache = (system, rows)
+        return self._rows_cache[1]
+
+    def compiled(self, assembly: Assembly) -> CompiledScheme | None:
+        """The compiled form on ``assembly``: unknowns (q_a, q_b) in the stage system (:meth:`stage_system`),
+        or None where the kernels do not take the model (no kernel declared by this class; higher-order
+        elements, follower loads or a sparse system, :func:`~reissner.assembly.compiled.compiled_reason`;
+        springs, which the scheme refuses)."""
+        kernel = type(self).__dict__.get("kernel")
+        if kernel is None or compiled_reason(assembly) is not None or getattr(assembly, "has_springs", False):
+            return None
+        system, _ = self.stage_system(assembly)
+        par = tuple(float(p) for p in self.kernel_parameters())
+        return CompiledScheme(kernel, par, self.load_fractions, system=system, rows=self.stage_rows(assembly))
 
     def _stage_coefficients(self, hs: float) -> np.ndarray:
         """∂(inertia rows)/∂(q_a, q_b) per unit mass: rows (R_a, R_b), columns (q_a, q_b) (1/s²)."""
@@ -261,6 +528,14 @@ class EnergyDecaying2(Integrator):
     def step(
         self, assembly: Assembly, state: State, dt: float, newton: NewtonOptions
     ) -> tuple[State, StepInfo]:
+        try:
+            fast = self.compiled_step(assembly, state, dt, newton)
+        except NewtonFailure:
+            if not newton.continuation:
+                raise
+            fast = None
+        if fast is not None:
+            return fast
         system, _ = self.stage_system(assembly)
         free = assembly.free
         qn, vn = state.q, state.v
