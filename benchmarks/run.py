@@ -43,7 +43,7 @@ SCHEMES = {
     "MP": ("midpoint",),
     "TR": ("trapezoidal",),
     "NM": ("newmark",),
-    "HHT": ("hht", {"alpha": -0.05}),
+    "HHT": ("hht", {"hht_alpha": -0.05}),
     "GA": ("generalized-alpha", {"rho_inf": 0.8}),
     "GV": ("gams-viscous", {"c": 0.05}),
     "EM": ("energy-momentum",),

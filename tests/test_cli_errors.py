@@ -49,7 +49,7 @@ CASES = {
                                  'arc_length is only used by a path-following analysis'),
     "gravity_not_a_pair": ("units = ", "gravity = [0.0]\nunits = ", "gravity must be"),
     "rho_inf_out_of_range": ('integrator = "energy-conserving"', 'integrator = "energy-decaying"\nrho_inf = 2.0',
-                             "analysis.rho_inf must be <= 1, got 2.0"),
+                             "analysis.rho_inf must be in [0, 1], got 2.0"),
     "displacement_key_in_dynamic": ("save_every = 1", "save_every = 1\ntarget = -1.0",
                                     'analysis.target is only used by a displacement-control analysis '
                                     '(kind = "static-displacement"), got -1.0 (allowed with kind = "dynamic": '),

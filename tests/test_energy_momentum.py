@@ -274,7 +274,7 @@ def test_supports_pinned_spinning_beam_and_clamped_cantilever():
 
 def test_registry_and_validation():
     assert make_integrator("energy-momentum").name == "energy-momentum"
-    with pytest.raises(ValueError, match="takes parameters none"):
+    with pytest.raises(ValueError, match="energy-momentum takes no parameters"):
         make_integrator("energy-momentum", alpha=0.1)
 
 

@@ -45,16 +45,17 @@ def test_registry_and_parameters():
     for name in ("newmark", "hht", "generalized-alpha", "gams-viscous"):
         assert INTEGRATORS[name].name == name
     assert make_integrator("generalized-alpha", rho_inf=0.5).parameters == {"rho_inf": 0.5}
-    assert make_integrator("hht", rho_inf=0.5).alpha == pytest.approx(-1 / 3)
-    assert make_integrator("hht", alpha=-0.1).rho_inf == pytest.approx(0.9 / 1.1)
+    assert make_integrator("hht", rho_inf=0.5).hht_alpha == pytest.approx(-1 / 3)
+    assert make_integrator("hht", hht_alpha=-0.1).rho_inf == pytest.approx(0.9 / 1.1)
+    assert make_integrator("hht", hht_alpha=-0.1).parameters == {"hht_alpha": -0.1}
     assert make_integrator("newmark", beta=0.3, gamma=0.6).parameters == {"beta": 0.3, "gamma": 0.6}
     assert make_integrator("gams-viscous", c=0.2).parameters == {"c": 0.2}
-    with pytest.raises(ValueError, match="takes parameters"):
+    with pytest.raises(ValueError, match="alpha is not a parameter of integrator 'generalized-alpha'"):
         make_integrator("generalized-alpha", alpha=0.1)
     with pytest.raises(ValueError, match="not both"):
-        HHT(alpha=-0.1, rho_inf=0.9)
+        HHT(hht_alpha=-0.1, rho_inf=0.9)
     with pytest.raises(ValueError, match=r"\[-1/3, 0\]"):
-        HHT(alpha=-0.5)
+        HHT(hht_alpha=-0.5)
     with pytest.raises(ValueError, match=r"\[0, 1\]"):
         GeneralizedAlpha(1.5)
     with pytest.raises(ValueError, match="beta must be > 0"):
@@ -71,7 +72,7 @@ def test_generalized_alpha_weights_on_step_n():
     am, af = 0.2 / 1.6, 0.6 / 1.6
     assert (g.alpha_m, g.alpha_f) == pytest.approx((am, af), abs=1e-15)
     assert (g.gamma, g.beta) == pytest.approx((0.5 - am + af, 0.25 * (1 - am + af) ** 2), abs=1e-15)
-    h = HHT(alpha=-0.2)
+    h = HHT(hht_alpha=-0.2)
     assert (h.alpha_m, h.alpha_f, h.gamma, h.beta) == pytest.approx((0.0, 0.2, 0.7, 0.36), abs=1e-15)
 
 
@@ -108,7 +109,7 @@ def test_step_needs_the_acceleration():
 
 
 # ------------------------------------------------------------------------------ equivalences on B1
-@pytest.mark.parametrize("integ", [Newmark(0.25, 0.5), GeneralizedAlpha(1.0), HHT(alpha=0.0)], ids=repr)
+@pytest.mark.parametrize("integ", [Newmark(0.25, 0.5), GeneralizedAlpha(1.0), HHT(hht_alpha=0.0)], ids=repr)
 def test_trapezoidal_members_reproduce_the_trapezoidal_rule(integ, b1_trapezoidal):
     r = reissner.simulate(flying_beam(10), integ, dt=0.1, t_end=15.0)
     scale = np.abs(b1_trapezoidal.q).max()
@@ -158,7 +159,7 @@ def order_model():
 
 
 @pytest.mark.parametrize(
-    "integ", [GeneralizedAlpha(0.8), GeneralizedAlpha(0.5), HHT(alpha=-0.1), Newmark(0.25, 0.5)], ids=repr
+    "integ", [GeneralizedAlpha(0.8), GeneralizedAlpha(0.5), HHT(hht_alpha=-0.1), Newmark(0.25, 0.5)], ids=repr
 )
 def test_second_order_in_the_asymptotic_range(order_model, integ):
     dts = 0.02 / 2.0 ** np.arange(4)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -258,11 +259,12 @@ def test_nothing_is_evaluated_as_code():
 @pytest.mark.parametrize(
     ("integrator", "params", "error"),
     [
-        ("hht", "alpha = -0.1", None),
+        ("hht", "hht_alpha = -0.1", None),
+        ("hht", "rho_inf = 0.4", "analysis.rho_inf must be in [0.5, 1], got 0.4"),
         ("newmark", "beta = 0.25\ngamma = 0.5", None),
         ("generalized-alpha", "rho_inf = 0.8", None),
         ("energy-decaying", "alpha = -0.1", "analysis.alpha must be >= 0"),
-        ("midpoint", "c = 1.0", "analysis.c: integrator 'midpoint' takes parameters none"),
+        ("midpoint", "c = 1.0", "analysis.c is not a parameter of integrator 'midpoint', got 1.0"),
     ],
 )
 def test_integrator_parameters_are_checked_by_the_registry(integrator, params, error):
@@ -272,7 +274,7 @@ def test_integrator_parameters_are_checked_by_the_registry(integrator, params, e
     if error is None:
         assert rio.parse_model(text).analysis.make_integrator().name == integrator
     else:
-        with pytest.raises(rio.ModelFileError, match=error):
+        with pytest.raises(rio.ModelFileError, match=re.escape(error)):
             rio.parse_model(text)
 
 

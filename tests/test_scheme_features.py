@@ -17,7 +17,7 @@ SCHEMES = {
     "midpoint": reissner.Midpoint(),
     "trapezoidal": reissner.Trapezoidal(),
     "newmark": reissner.Newmark(),
-    "hht": reissner.HHT(alpha=-0.1),
+    "hht": reissner.HHT(hht_alpha=-0.1),
     "generalized-alpha": reissner.GeneralizedAlpha(0.8),
 }
 #: schemes with an exact energy identity (the balance residual closes to the Newton tolerance)

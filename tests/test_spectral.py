@@ -91,13 +91,13 @@ def test_rho_inf_generalized_alpha(rho):
 
 @pytest.mark.parametrize("alpha", [0.0, -0.05, -0.1, -0.2, -0.3, -1.0 / 3.0])
 def test_rho_inf_hht(alpha):
-    integ = HHT(alpha=alpha)
+    integ = HHT(hht_alpha=alpha)
     expected = (1 + alpha) / (1 - alpha)
     assert abs(rho_infinity(integ) - expected) <= 1e-6
     if alpha > -0.3:  # simple roots: the plain spectral radius at 1e6 is already converged
         lam = np.linalg.eigvals(amplification_matrix(integ, 1e6))
         assert abs(np.abs(lam).max() - expected) <= 1e-6
-    assert HHT(rho_inf=expected).alpha == pytest.approx(alpha, abs=1e-15)
+    assert HHT(rho_inf=expected).hht_alpha == pytest.approx(alpha, abs=1e-15)
 
 
 @pytest.mark.parametrize("beta, gamma", [(0.25, 0.5), (0.3025, 0.6), (0.5, 0.5), (0.4, 0.7)])

@@ -68,7 +68,7 @@ COMPILED_SCHEMES = [
     reissner.Trapezoidal(),
     reissner.GamsViscous(c=0.1),
     reissner.Newmark(beta=0.3, gamma=0.6),
-    reissner.HHT(alpha=-0.1),
+    reissner.HHT(hht_alpha=-0.1),
     reissner.GeneralizedAlpha(rho_inf=0.6),
 ]
 

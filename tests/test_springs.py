@@ -279,7 +279,7 @@ def constrained_model_with_springs():
         reissner.EnergyDecaying(0.1, 0.1),
         reissner.Midpoint(),
         reissner.Trapezoidal(),
-        reissner.HHT(alpha=-0.1),
+        reissner.HHT(hht_alpha=-0.1),
     ],
     ids=repr,
 )

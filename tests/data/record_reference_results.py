@@ -36,9 +36,13 @@ Layout of the file: ``manifest`` is a JSON text (the cases with their plain valu
 numpy and numba, and the sha256 of each example file); every array is stored under ``<case id>|<field>``;
 :func:`load_reference` reads it back.
 
+Cases recorded again after an intended change of their results are listed in :data:`RERECORDED` with the
+reason; ``--update ID …`` runs those cases with the current code and replaces them in the file.
+
 Record again (from the repository root)::
 
     python tests/data/record_reference_results.py [--out PATH]
+    python tests/data/record_reference_results.py --update flying_spaghetti/hht
 """
 
 from __future__ import annotations
@@ -59,6 +63,15 @@ HERE = Path(__file__).resolve().parent
 EXAMPLES = HERE.parents[1] / "examples"
 DEFAULT_OUT = HERE / "reference_results.npz"
 COMMIT = "9ab6f7c"
+_PULSE = (
+    "the pulse's end at t = 2.5 s falls on a time node; the time grid t_k = k Δt computed from k and the jump "
+    "rule (end-point loads are the limits from inside the step; the Newmark family's acceleration jumps with "
+    "the load) give the exact impulse: P_x after the pulse is 20 (was 19.59–19.64, off by ≈ ½ΔtF)"
+)
+#: Cases recorded again after an intended change of their results: id -> reason.
+RERECORDED = {
+    f"flying_spaghetti/{name}": _PULSE for name in ("trapezoidal", "newmark", "hht", "generalized-alpha")
+}
 
 #: Per-step scalar series of a dynamic run (names of ``reissner.Result`` attributes).
 SERIES = (
@@ -283,6 +296,31 @@ def record(path: Path) -> dict:
     return manifest
 
 
+def update(path: Path, ids: list[str]) -> None:
+    """Run the cases ``ids`` (each listed in :data:`RERECORDED`) with the current code and replace them in
+    the file ``path``; their manifest entries note the reason."""
+    with np.load(path) as data:
+        manifest = json.loads(str(data["manifest"]))
+        arrays = {k: data[k] for k in data.files if k != "manifest"}
+    by_id = {c["id"]: c for c in CASES}
+    for cid in ids:
+        if cid not in RERECORDED:
+            raise SystemExit(f"{cid!r} is not in RERECORDED: give the reason for recording it again there")
+        case = by_id[cid]
+        out = run_case(case)
+        entry = dict(case, sha256=file_sha256(case["file"]), rerecorded=RERECORDED[cid])
+        arrays = {k: v for k, v in arrays.items() if not k.startswith(f"{cid}|")}
+        for key, value in out.items():
+            if isinstance(value, np.ndarray):
+                arrays[f"{cid}|{key}"] = value
+            else:
+                entry[key] = value
+        entry["roundoff"] = roundoff(out, run_case(case, solver=ROUNDOFF_SOLVER))
+        manifest["cases"] = [entry if c["id"] == cid else c for c in manifest["cases"]]
+        print(f"{cid:60s} recorded again")
+    np.savez_compressed(path, manifest=np.array(json.dumps(manifest, indent=1)), **arrays)
+
+
 def load_reference(path: Path = DEFAULT_OUT) -> tuple[dict, dict]:
     """(manifest, {case id: {field: array}}) of a stored reference file, each row of ``series`` also under
     its own name."""
@@ -312,7 +350,11 @@ def _numba_version() -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output file (default {DEFAULT_OUT})")
+    p.add_argument("--update", nargs="+", metavar="ID", help="record these cases again (see RERECORDED)")
     args = p.parse_args(argv)
+    if args.update:
+        update(args.out, args.update)
+        return 0
     manifest = record(args.out)
     print(f"wrote {args.out} ({args.out.stat().st_size} bytes, {len(manifest['cases'])} cases)")
     return 0

@@ -11,7 +11,27 @@ from typing import Protocol
 
 import numpy as np
 
-__all__ = ["StepRecord", "Result", "Sink", "SCALAR_VARIABLES", "UNITS"]
+#: The series whose largest magnitude makes the energy scale: T, V, V_g, W, W_reactions, D.
+ENERGY_SCALE_TERMS = (
+    "energy_kinetic",
+    "energy_strain",
+    "energy_gravity",
+    "work_external",
+    "work_reactions",
+    "dissipation",
+)
+
+
+def energy_scale(*magnitudes: float) -> float:
+    """The energy scale (J) of relative energy measures — warnings, summaries, sweep metrics: the largest
+    of the magnitudes of the energies that flow (kinetic, strain, gravity potential, external work,
+    reaction work, dissipation), not |E|, which is ≈ 0 for a body released from rest under gravity (the
+    potential is measured from the reference configuration). The smallest positive float when nothing
+    moves (every relative measure is then 0/tiny = 0)."""
+    return float(max(max(magnitudes, default=0.0), np.finfo(float).tiny))
+
+
+__all__ = ["energy_scale", "ENERGY_SCALE_TERMS", "StepRecord", "Result", "Sink", "SCALAR_VARIABLES", "UNITS"]
 
 #: Per-step scalar series, in output order.
 SCALAR_VARIABLES = (
@@ -168,9 +188,10 @@ class Result:
 
     @property
     def energy_scale(self) -> float:
-        """A positive energy scale for relative measures: the largest |E|, |W| or D seen (J)."""
-        vals = [np.abs(self.series(k)).max() for k in ("energy_total", "work_external", "dissipation")]
-        return float(max(max(vals), np.finfo(float).tiny))
+        """The energy scale of relative measures (J): the largest energy that flows over the saved steps
+        (:func:`energy_scale`)."""
+        names = ENERGY_SCALE_TERMS
+        return energy_scale(*(float(np.abs(self.series(k)).max()) if self.n_saved else 0.0 for k in names))
 
     def to_xarray(self, attrs: dict | None = None, model=None):
         """The results as an ``xarray.Dataset`` (needs the ``io`` extra); ``attrs`` are added as global

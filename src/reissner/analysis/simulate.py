@@ -12,12 +12,13 @@ from pathlib import Path
 import numpy as np
 
 from reissner.analysis.checkpoint import Checkpoint, model_fingerprint
-from reissner.analysis.result import Result, Sink, StepRecord
+from reissner.analysis.result import Result, Sink, StepRecord, energy_scale
 from reissner.assembly.assembler import Assembly
 from reissner.assembly.compiled import compiled_model
 from reissner.integrators import Integrator, State, StepInfo, make_integrator
 from reissner.model._validate import check_finite, check_int, check_positive
 from reissner.model.model import Model
+from reissner.model.timefunctions import TimeFunction
 from reissner.solvers.driver import REACT, ChunkRunner
 from reissner.solvers.newton import NewtonFailure, NewtonOptions
 
@@ -38,7 +39,8 @@ class _Accounting:
     """Running energy and momentum bookkeeping (J, kg m/s)."""
 
     #: A saved step whose balance residual (energy created by the scheme) exceeds this fraction of the
-    #: energy scale is logged, once per run: EC/ED/EM/ED2 keep it at solver tolerance, the Newmark family
+    #: energy scale (:func:`~reissner.analysis.result.energy_scale`, running) is logged, once per run:
+    #: EC/ED/EM/ED2 keep it at solver tolerance, the Newmark family
     #: and the trapezoidal rule do not, and on stiff models their step equations can jump to a spurious
     #: solution with orders of magnitude more energy (docs/integrators.md).
     ENERGY_GROWTH_WARNING = 0.1
@@ -125,7 +127,9 @@ class _Accounting:
         D = self.d_alpha + self.d_beta
         E = T + V + Vg
         residual = E - self.e0 - self.work - self.work_reactions + D
-        self._scale = max(self._scale, abs(self.e0), abs(E), abs(self.work), abs(self.work_reactions), D)
+        self._scale = energy_scale(
+            self._scale, abs(T), abs(V), abs(Vg), abs(self.work), abs(self.work_reactions), D
+        )
         if not self._warned and residual > self.ENERGY_GROWTH_WARNING * self._scale:
             self._warned = True
             log.warning(
@@ -203,7 +207,8 @@ def simulate(
 ) -> Result:
     """Integrate ``model`` from ``t_start`` to ``t_end`` (s) with constant step ``dt`` (s).
 
-    The last step is shortened to land on ``t_end``. Every ``save_every``-th state (and the first and
+    The time grid t_k = t_start + k·dt is computed from k (never summed) and ends exactly at ``t_end``: the
+    last step is shortened to land on it. Every ``save_every``-th state (and the first and
     last) goes to the returned :class:`Result` and to each sink. ``progress(step, n_steps, t,
     newton_iterations, energy_total)`` is called after every step.
 
@@ -400,16 +405,32 @@ def simulate(
             return finish("interrupted", message)
         return None
 
-    h_last = (t_end - t_start) - (n_steps - 1) * dt
-    chunks = _chunk_runner(integrator, assembly, newton, dt, h_last, n_steps, save_every, batched)
+    def grid(k: int) -> float:
+        """Time of step k's end (s): t_start + k·dt from k, the last exactly t_end."""
+        return float(t_end) if k >= n_steps else float(t_start + k * dt)
+
+    chunks = _chunk_runner(integrator, assembly, newton, t_start, dt, t_end, n_steps, save_every, batched)
     every_step = progress is not None or should_stop is not None  # callbacks see every step
+    # Schemes whose state carries the loads (the Newmark family's accelerations) are told of a load jump
+    # at a time node (Integrator.at_jump); a chunk then ends at the node.
+    watch_jumps = type(integrator).at_jump is not Integrator.at_jump and _has_jumps(assembly)
+    jumped_at = -1
+
+    def next_jump(first: int, count: int) -> int:
+        """The number of steps from ``first`` before the first load jump at an interior node (count if
+        none)."""
+        if not watch_jumps or count <= 1:
+            return count
+        nodes = np.array([grid(k) for k in range(first, first + count - 1)])
+        where = np.flatnonzero(_jump_nodes(assembly, nodes))
+        return count if where.size == 0 else int(where[0]) + 1
 
     def run_batch(first: int) -> tuple[int, bool, Result | None]:
         """Steps from ``first`` on through the compiled loop (:mod:`reissner.solvers.driver`), each
         concluded in order. Returns (steps done, whether the next step failed its Newton solve, a Result
         if the run stops)."""
         nonlocal state, n_batched
-        count = min(chunks.capacity, n_steps - first + 1)
+        count = next_jump(first, min(chunks.capacity, n_steps - first + 1))
         q, v = state.q.copy(), state.v.copy()
         a = state.extra["a"].copy() if "a" in state.extra else np.zeros_like(q)
         sums = np.array([acc.work, acc.work_reactions, acc.d_alpha, acc.d_beta])
@@ -445,6 +466,9 @@ def simulate(
     step = first_step
     per_step_until = 0  # a step that failed in a batch and the rest of its output interval go step by step
     while step <= n_steps:
+        if watch_jumps and step > 1 and jumped_at != step and _jump_nodes(assembly, [grid(step - 1)])[0]:
+            state = integrator.at_jump(assembly, state)
+            jumped_at = step
         if chunks is not None and step > per_step_until:
             done, failed, stopped = run_batch(step)
             if stopped is not None:
@@ -453,7 +477,7 @@ def simulate(
             if failed:
                 per_step_until = min(n_steps, step + (-step) % save_every)
             continue
-        h = dt if step < n_steps else h_last
+        h = grid(step) - grid(step - 1)
         try:
             new_state, its = _advance(integrator, assembly, state, h, newton, control, acc, cutbacks, 0)
         except NewtonFailure as exc:
@@ -476,10 +500,8 @@ def simulate(
             if throw:
                 raise SimulationError(message, result) from exc
             return result
-        # state.t is the running sum of the step lengths, the same times the integrators evaluated their
-        # loads at (snapping it to t_start + k·dt would let consecutive steps see a discontinuous load
-        # at two different times)
-        state = new_state
+        # on the grid (the sum of a step's cut-back halves may differ from it by round-off)
+        state = State(grid(step), new_state.q, new_state.v, new_state.extra)
         iterations.add(its)
         stopped = conclude(step, its, state.t, lambda st=state, k=step, n=its: (st, acc.record(k, st, n)))
         if stopped is not None:
@@ -508,7 +530,7 @@ def _saved_in(first: int, done: int, save_every: int, n_steps: int) -> list[int]
 _MAX_CHUNK, _CHUNK_DOF_STEPS = 256, 2**15
 
 
-def _chunk_runner(integrator, assembly, newton, dt, h_last, n_steps, save_every, batched):
+def _chunk_runner(integrator, assembly, newton, t_start, dt, t_end, n_steps, save_every, batched):
     """The compiled loop's buffers for this run, or None where the scheme has no compiled form for the
     model (:meth:`Integrator.compiled`, :func:`~reissner.assembly.compiled.compiled_reason`)."""
     scheme = integrator.compiled(assembly)
@@ -516,7 +538,23 @@ def _chunk_runner(integrator, assembly, newton, dt, h_last, n_steps, save_every,
     if m is None:
         return None
     capacity = max(1, min(_MAX_CHUNK, _CHUNK_DOF_STEPS // assembly.n_dofs)) if batched else 1
-    return ChunkRunner(assembly, m, scheme, newton, dt, h_last, n_steps, save_every, capacity)
+    return ChunkRunner(assembly, m, scheme, newton, t_start, dt, t_end, n_steps, save_every, capacity)
+
+
+def _has_jumps(assembly) -> bool:
+    """Whether any load's time function can jump (a rectangular pulse)."""
+    tfs = list(assembly._time_functions) + list(getattr(assembly, "_fol_tf", []))
+    return any(type(tf).limit is not TimeFunction.limit for tf in tfs)
+
+
+def _jump_nodes(assembly, times) -> np.ndarray:
+    """Boolean [len(times)]: whether a load's time function jumps at each time (left ≠ right limit)."""
+    times = np.asarray(times, dtype=float)
+    out = np.zeros(times.shape, dtype=bool)
+    for tf in list(assembly._time_functions) + list(getattr(assembly, "_fol_tf", [])):
+        if type(tf).limit is not TimeFunction.limit:
+            out |= np.asarray(tf.limit(times, -1) != tf.limit(times, 1)).reshape(times.shape)
+    return out
 
 
 def _state(t: float, q: np.ndarray, v: np.ndarray, a: np.ndarray, like: State) -> State:

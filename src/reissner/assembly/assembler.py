@@ -311,20 +311,24 @@ class Assembly:
         return 8.0 * np.finfo(float).eps * self._reach * self._mass_row_max * mass_coeff
 
     # ---------------------------------------------------------------------------------- loads
-    def external_force(self, t: float) -> np.ndarray:
-        """Dead loads at time t (s) [n_dofs] (N, N m): nodal, distributed and gravity."""
+    def external_force(self, t: float, side: int = 0) -> np.ndarray:
+        """Dead loads at time t (s) [n_dofs] (N, N m): nodal, distributed and gravity; at a jump of a time
+        function the mean of its one-sided limits (side 0), or the limit from the left (side −1) or the
+        right (side +1) (:class:`~reissner.model.timefunctions.TimeFunction`)."""
         if not self._time_functions:
             return self.gravity_force.copy()
-        factors = np.array([float(tf(t)) for tf in self._time_functions])
+        factors = np.array([float(tf.limit(t, side)) for tf in self._time_functions])
         return factors @ self._load_table + self.gravity_force
 
-    def follower_force(self, t: float | None, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Follower forces at time t (None: time functions ignored) in configuration q:
-        (f [n_dofs], ∂F/∂θ [n_follower, 2])."""
+    def follower_force(
+        self, t: float | None, q: np.ndarray, side: int = 0
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Follower forces at time t (None: time functions ignored; ``side`` as in :meth:`external_force`)
+        in configuration q: (f [n_dofs], ∂F/∂θ [n_follower, 2])."""
         f = np.zeros(self.n_dofs)
         if not self.has_follower_loads:
             return f, np.zeros((0, 2))
-        scale = np.array([1.0 if t is None else float(tf(t)) for tf in self._fol_tf])
+        scale = np.array([1.0 if t is None else float(tf.limit(t, side)) for tf in self._fol_tf])
         th = q[self._fol_dofs[:, 2]]
         c, s = np.cos(th), np.sin(th)
         F0 = self._fol_F0 * scale[:, None]

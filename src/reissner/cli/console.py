@@ -78,14 +78,17 @@ def run_summary(result, wall_time: float, out_dir, status: str) -> Table:
     if result.n_saved:
         E = result.series("energy_total")
         W = result.series("work_external")
+        Wr = result.series("work_reactions")
         D = result.series("dissipation")
         R = result.series("energy_balance_residual")
         scale = result.energy_scale
         table.add_row("energy E", f"{_g(E[0])} → {_g(E[-1])} J (external work W = {_g(W[-1])} J)")
-        drift = E[-1] - E[0] - W[-1]
+        if np.any(Wr != 0):
+            table.add_row("work of supports and prescribed motion W_r", f"{_g(Wr[-1])} J")
+        drift = E[-1] - E[0] - W[-1] - Wr[-1]
         table.add_row(
-            "energy drift E − E₀ − W",
-            f"{_g(drift)} J ({_g(drift / scale, 3)} relative to {_g(scale)} J)",
+            "energy drift E − E₀ − W − W_r",
+            f"{_g(drift)} J ({_g(drift / scale, 3)} relative to the energy scale {_g(scale)} J)",
         )
         if np.any(D != 0):
             table.add_row(

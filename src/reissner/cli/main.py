@@ -41,6 +41,29 @@ def _integrator_names() -> list[str]:
         return []
 
 
+def add_scheme_parameter_flags(parser: argparse.ArgumentParser) -> None:
+    """One float flag per scheme parameter the registry declares (``--rho-inf`` for ``rho_inf``; the dest is
+    the parameter's name), its help naming the schemes that take it with range and default."""
+    try:
+        from reissner.integrators import INTEGRATORS, accepted_parameters, parameter_names
+    except ImportError:  # pragma: no cover
+        return
+    for name in parameter_names():
+        uses: dict[str, list[str]] = {}
+        for scheme, cls in INTEGRATORS.items():
+            for p in accepted_parameters(cls):
+                if p.name != name:
+                    continue
+                flag = p.flag
+                if p is cls.RHO_INF:
+                    note = f"instead of {' and '.join(q.name for q in cls.PARAMETERS)}"
+                else:
+                    note = "no default" if p.default is None else f"default {p.default:g}"
+                uses.setdefault(f"{p.allowed}, {note}", []).append(scheme)
+        text = "; ".join(f"{', '.join(schemes)}: {what}" for what, schemes in uses.items())
+        parser.add_argument(flag, type=float, dest=name, metavar=name.upper(), help=text.replace("%", "%%"))
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with its subcommands."""
     p = _Parser(prog="reissner", description="Nonlinear dynamics of planar geometrically exact beams.")
@@ -53,12 +76,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("model", metavar="MODEL.toml")
     run.add_argument("--out", metavar="DIR", help="output directory (default: out/<model file stem>)")
     names = ", ".join(_integrator_names())
-    run.add_argument("--integrator", metavar="NAME", help=f"integrator, one of: {names}")
-    run.add_argument("--alpha", type=float, metavar="A", help="energy-decaying: α on the stresses; hht: α")
-    run.add_argument("--beta", type=float, metavar="B", help="energy-decaying: β on velocities; newmark: β")
-    run.add_argument("--rho-inf", type=float, metavar="R", help="spectral radius at infinity (ED, HHT, g-α)")
-    run.add_argument("--gamma", type=float, metavar="G", help="newmark: γ")
-    run.add_argument("--c", type=float, metavar="C", help="gams-viscous: viscosity factor c")
+    run.add_argument(
+        "--integrator",
+        metavar="NAME",
+        help=f"integrator, one of: {names}; its parameters below (docs/schemes.md)",
+    )
+    add_scheme_parameter_flags(run)
     run.add_argument("--dt", type=float, metavar="DT", help="time step (s)")
     run.add_argument("--t-end", type=float, metavar="T", help="end time (s)")
     run.add_argument("--save-every", type=int, metavar="K", help="store every K-th step")
@@ -136,7 +159,9 @@ def cmd_check(args) -> int:
 
 
 def _overrides(args) -> dict:
-    keys = ("integrator", "alpha", "beta", "gamma", "c", "rho_inf", "dt", "t_end", "save_every", "n_steps")
+    from reissner.integrators import parameter_names
+
+    keys = ("integrator", *parameter_names(), "dt", "t_end", "save_every", "n_steps")
     return {k: getattr(args, k) for k in keys if getattr(args, k) is not None}
 
 
@@ -433,6 +458,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT
     level = logging.WARNING - 10 * min(args.verbose, 2)
+    if getattr(args, "quiet", False):
+        level = logging.ERROR  # --quiet: errors only
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
     from reissner.io.errors import ModelFileError, ResultsFileError
 

@@ -39,12 +39,15 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="spectral radius, damping ratio and period error of integrators",
         description=__doc__.split("\n\n")[0],
     )
+    from reissner.integrators import parameter_names
+
     p.add_argument(
         "--integrator",
         action="append",
         metavar="NAME[:k=v,...]",
-        help="integrator, repeatable; parameters after a colon, e.g. generalized-alpha:rho_inf=0.8 "
-        "(default: a set of eight schemes)",
+        help="integrator, repeatable; parameters after a colon, e.g. generalized-alpha:rho_inf=0.8, named "
+        f"as in the model file ({', '.join(parameter_names())}; docs/schemes.md) (default: a set of eight "
+        "schemes)",
     )
     p.add_argument("--out", default="spectral", metavar="DIR", help="output directory (default: spectral)")
     p.add_argument("--omega-min", type=float, default=1e-3, metavar="W", help="smallest Ω (default 1e-3)")

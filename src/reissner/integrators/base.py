@@ -6,8 +6,11 @@ hand (see ``docs/``); :func:`reissner.simulate` is a loop over it with accountin
 
 from __future__ import annotations
 
+import math
+import numbers
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
+from fractions import Fraction
 from typing import ClassVar
 
 import numpy as np
@@ -19,7 +22,75 @@ from reissner.solvers.continuation import continuation_solve
 from reissner.solvers.driver import REACT, ChunkRunner, CompiledScheme
 from reissner.solvers.newton import NewtonFailure, NewtonInfo, NewtonOptions, newton_solve
 
-__all__ = ["State", "StepInfo", "Integrator", "TwoPointScheme"]
+__all__ = ["Parameter", "check_parameter", "State", "StepInfo", "Integrator", "TwoPointScheme"]
+
+
+def _number(x: float) -> str:
+    """``0.5``, ``-1/3``, ``1e-06``: the shortest exact text of a bound."""
+    text = f"{x:g}"
+    if float(text) == x:
+        return text
+    frac = Fraction(x).limit_denominator(1000)
+    return f"{frac.numerator}/{frac.denominator}" if float(frac) == x else repr(x)
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One parameter of a time-integration scheme, declared once in the scheme's class (``PARAMETERS``,
+    ``RHO_INF``); :func:`reissner.make_integrator`, the ``[analysis]`` keys of a model file, the flags of
+    ``reissner run`` and the parameters table of ``docs/schemes.md`` are derived from the declarations.
+
+    ``name``: the keyword of the constructor, the model-file key and (``_`` → ``-``) the command-line flag;
+    ``default``: the value the constructor uses when it is not given (None: no default, e.g. ``rho_inf`` as
+    an alternative to the other parameters); the allowed values lie between ``lower`` and ``upper`` (±inf:
+    unbounded), which belong to them unless ``lower_open`` / ``upper_open``; ``doc``: what it is, one
+    line; ``unit``: its unit ("" for a dimensionless number)."""
+
+    name: str
+    default: float | None
+    lower: float = -math.inf
+    upper: float = math.inf
+    lower_open: bool = False
+    upper_open: bool = False
+    doc: str = ""
+    unit: str = ""
+
+    @property
+    def flag(self) -> str:
+        """The command-line flag, e.g. ``--rho-inf``."""
+        return "--" + self.name.replace("_", "-")
+
+    @property
+    def allowed(self) -> str:
+        """The allowed values, as messages write them: ``in [0, 1]``, ``>= 0``, ``> 0``, ``< 1``, or
+        ``a finite number``."""
+        lo, hi = math.isfinite(self.lower), math.isfinite(self.upper)
+        if lo and hi:
+            left, right = "(" if self.lower_open else "[", ")" if self.upper_open else "]"
+            return f"in {left}{_number(self.lower)}, {_number(self.upper)}{right}"
+        if lo:
+            return f"{'>' if self.lower_open else '>='} {_number(self.lower)}"
+        if hi:
+            return f"{'<' if self.upper_open else '<='} {_number(self.upper)}"
+        return "a finite number"
+
+    def admits(self, value: float) -> bool:
+        """Whether the finite number ``value`` lies in the allowed interval."""
+        above = value > self.lower if self.lower_open else value >= self.lower
+        below = value < self.upper if self.upper_open else value <= self.upper
+        return bool(above and below)
+
+
+def check_parameter(parameter: Parameter, value) -> float:
+    """``value`` as a float if it is a finite number that ``parameter`` allows; otherwise a ValueError that
+    names the parameter, the value and what is allowed (``rho_inf must be in [0, 1], got 1.5``)."""
+    allowed = parameter.allowed
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+        what = "a finite number" + ("" if allowed == "a finite number" else f" {allowed}")
+        raise ValueError(f"{parameter.name} must be {what}, got {value!r}")
+    if not parameter.admits(float(value)):
+        raise ValueError(f"{parameter.name} must be {allowed}, got {value!r}")
+    return float(value)
 
 
 @dataclass(frozen=True)
@@ -50,7 +121,9 @@ class StepInfo:
 
 
 class Integrator(ABC):
-    """Base class. Subclasses set ``name`` (the CLI/model-file name) and implement :meth:`step`.
+    """Base class. Subclasses set ``name`` (the CLI/model-file name), declare their parameters in their
+    own class body (``PARAMETERS``, and ``RHO_INF`` where ``from_rho_inf`` is the alternative; every scheme
+    of :data:`reissner.INTEGRATORS` declares ``PARAMETERS``, () for none) and implement :meth:`step`.
 
     A scheme with a compiled form declares, in its own class body, ``kernel`` (its chunk entry kernel:
     :func:`reissner.solvers.driver.drive` over its predict, evaluate and finish kernels) and
@@ -62,14 +135,24 @@ class Integrator(ABC):
     name: ClassVar[str] = ""
     kernel: ClassVar[object] = None
     load_fractions: ClassVar[tuple] = ()
+    #: The scheme's parameters: the keywords of its constructor, each an attribute of the same name.
+    PARAMETERS: ClassVar[tuple[Parameter, ...]] = ()
+    #: The high-frequency spectral radius, given instead of ``PARAMETERS`` (``cls.from_rho_inf``), or None.
+    RHO_INF: ClassVar[Parameter | None] = None
 
     @property
     def parameters(self) -> dict:
-        """The scheme's parameters as plain data."""
-        return {}
+        """The scheme's declared parameters (``PARAMETERS``) and their values, as plain data."""
+        return {p.name: getattr(self, p.name) for p in type(self).PARAMETERS}
 
     def init(self, assembly: Assembly, state: State) -> State:
         """Complete the initial state (for example initial accelerations); the default keeps it."""
+        return state
+
+    def at_jump(self, assembly: Assembly, state: State) -> State:
+        """The state to step on from ``state`` when a load jumps at its time (its left and right limits
+        differ, :meth:`~reissner.model.timefunctions.TimeFunction.limit`). Schemes whose state carries the
+        loads (accelerations) correct it here; the default keeps it."""
         return state
 
     def kernel_parameters(self) -> tuple:
@@ -100,7 +183,7 @@ class Integrator(ABC):
         key = (scheme.entry, scheme.par, scheme.load_fractions, newton)
         runner = runners.get(key)
         if runner is None:
-            runner = runners[key] = ChunkRunner(assembly, m, scheme, newton, dt, dt, 2**62, 1, 1)
+            runner = runners[key] = ChunkRunner(assembly, m, scheme, newton, 0.0, dt, 1.0, 2**62, 1, 1)
         q, v = state.q.copy(), state.v.copy()
         a = np.array(state.extra["a"], dtype=float) if "a" in state.extra else np.zeros_like(q)
         done, status, its = runner.run(q, v, a, state.t, 1, 1, np.zeros(4), np.zeros(4, dtype=np.int64), h=dt)
@@ -182,7 +265,8 @@ class TwoPointScheme(Integrator):
             f, Ke, out = self.internal(assembly, qn, q, need_matrix)
             f_load, tangents = fext, []
             for time, w, factor in points:
-                ff, dF = assembly.follower_force(time, qn + w * (q - qn))
+                side = 1 if w == 0.0 else (-1 if w == 1.0 else 0)  # end points: limits from inside the step
+                ff, dF = assembly.follower_force(time, qn + w * (q - qn), side)
                 f_load = f_load + factor * ff
                 tangents.append((dF, factor * w))
             full = inertia + f - f_load

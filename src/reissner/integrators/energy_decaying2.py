@@ -12,8 +12,7 @@ from reissner.assembly.compiled import compiled_reason, mass_times, round_off_fl
 from reissner.elements.energy_decaying2_numba import ed2_dissipation, ed2_element_kernel
 from reissner.elements.linear import AlgorithmicForce, ElementData, algorithmic_force, element_strains
 from reissner.elements.linear_numba import G0X, G0Y, algorithmic_force_compiled, element_properties
-from reissner.integrators.base import Integrator, State, StepInfo
-from reissner.model._validate import check_finite, check_nonnegative
+from reissner.integrators.base import Integrator, Parameter, State, StepInfo, check_parameter
 from reissner.solvers.compiled_newton import (
     AUX,
     AUX2,
@@ -332,12 +331,18 @@ class EnergyDecaying2(Integrator):
     name = "energy-decaying-2"
     kernel = chunk_energy_decaying2
     load_fractions = (0.25, 0.75)
+    PARAMETERS = (
+        Parameter("alpha", 0.05, 0.0, doc="stress dissipation α on δS = S_b − 2S_a + S_n"),
+        Parameter("beta", 0.05, 0.0, doc="velocity dissipation β on ε = v_b − 2v_a + v_n"),
+    )
+    RHO_INF = Parameter(
+        "rho_inf", None, 0.0, 1.0, doc="high-frequency spectral radius ρ∞: α = β = (1 − ρ∞)/(8(1 + ρ∞))"
+    )
 
     def __init__(self, alpha: float = 0.05, beta: float = 0.05):
-        check_nonnegative("alpha", alpha)
-        check_nonnegative("beta", beta)
-        self.alpha = float(alpha)
-        self.beta = float(beta)
+        alpha_p, beta_p = EnergyDecaying2.PARAMETERS
+        self.alpha = check_parameter(alpha_p, alpha)
+        self.beta = check_parameter(beta_p, beta)
         self._cache: tuple | None = None  # (assembly, 2n system, stage dof table)
         self._mass_cache: tuple | None = None  # (assembly, h_s, mass storage of the 2n system)
         self._rows_cache: tuple | None = None  # (2n system, x-rows [2, n_dofs] of its unknowns)
@@ -345,9 +350,7 @@ class EnergyDecaying2(Integrator):
     @classmethod
     def from_rho_inf(cls, rho_inf: float) -> EnergyDecaying2:
         """α = β = (1 − ρ∞)/(8(1 + ρ∞)) for a chosen high-frequency spectral radius 0 ≤ ρ∞ ≤ 1."""
-        check_finite("rho_inf", rho_inf)
-        if not 0.0 <= rho_inf <= 1.0:
-            raise ValueError(f"rho_inf must be in [0, 1], got {rho_inf!r}")
+        rho_inf = check_parameter(EnergyDecaying2.RHO_INF, rho_inf)
         a = (1.0 - rho_inf) / (8.0 * (1.0 + rho_inf))
         return cls(alpha=a, beta=a)
 
@@ -356,10 +359,6 @@ class EnergyDecaying2(Integrator):
         """Closed-form high-frequency spectral radius."""
         a, b = self.alpha, self.beta
         return max(abs(1 - 8 * a) / (1 + 8 * a), abs(1 - 8 * b) / (1 + 8 * b))
-
-    @property
-    def parameters(self) -> dict:
-        return {"alpha": self.alpha, "beta": self.beta}
 
     # ------------------------------------------------------------------ the coupled 2n system
     def stage_system(self, assembly: Assembly) -> tuple[LinearSystem, np.ndarray]:

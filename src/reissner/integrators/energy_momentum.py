@@ -169,6 +169,7 @@ class EnergyMomentum(Integrator):
     name = "energy-momentum"
     kernel = chunk_energy_momentum
     load_fractions = (0.5,)
+    PARAMETERS = ()
 
     def kernel_parameters(self) -> tuple:
         return ()

@@ -22,8 +22,8 @@ not remove the highest frequencies in the limit (energy-decaying with β > 0 doe
 
 from __future__ import annotations
 
+from reissner.integrators.base import Parameter, check_parameter
 from reissner.integrators.midpoint import EnergyDecaying, chunk_algorithmic
-from reissner.model._validate import check_nonnegative
 
 __all__ = ["GamsViscous"]
 
@@ -40,20 +40,18 @@ class GamsViscous(EnergyDecaying):
     name = "gams-viscous"
     kernel = chunk_algorithmic  # ED's kernel with α = c, β = 0
     load_fractions = (0.5,)
+    PARAMETERS = (Parameter("c", 0.05, 0.0, doc="viscosity factor c: η = c Δt; ρ∞ = 1 for every c"),)
+    RHO_INF = None
 
     def __init__(self, c: float = 0.05):
-        check_nonnegative("c", c)
+        c = check_parameter(GamsViscous.PARAMETERS[0], c)
         super().__init__(alpha=c, beta=0.0)
-        self.c = float(c)
+        self.c = c
 
     @classmethod
     def from_rho_inf(cls, rho_inf: float) -> GamsViscous:
         """Not available: ρ∞ = 1 for every c (the β = 0 root tends to −1 as Ω → ∞)."""
         raise ValueError("gams-viscous has rho_inf = 1 for every c; choose c, or use energy-decaying")
-
-    @property
-    def parameters(self) -> dict:
-        return {"c": self.c}
 
     def viscosity(self, dt: float) -> float:
         """The viscosity time constant η = c·Δt (s) of a step of length dt (s)."""

@@ -14,8 +14,7 @@ from reissner.assembly.compiled import (
     round_off_floor,
     strain_dissipation,
 )
-from reissner.integrators.base import TwoPointScheme
-from reissner.model._validate import check_finite, check_nonnegative
+from reissner.integrators.base import Parameter, TwoPointScheme, check_parameter
 from reissner.solvers.compiled_newton import (
     AUX,
     DSTRAIN,
@@ -213,20 +212,26 @@ class EnergyDecaying(TwoPointScheme):
     name = "energy-decaying"
     kernel = chunk_algorithmic
     load_fractions = (0.5,)
+    PARAMETERS = (
+        Parameter(
+            "alpha", 0.05, 0.0, doc="stress dissipation α: N_alg = C(Γ_m + α ΔΓ), M_alg = EI(κ_m + α Δκ)"
+        ),
+        Parameter("beta", 0.05, 0.0, doc="velocity dissipation β: Δq = Δt (v_m + β Δv)"),
+    )
+    RHO_INF = Parameter(
+        "rho_inf", None, 0.0, 1.0, doc="high-frequency spectral radius ρ∞: α = β = (1 − ρ∞)/(2(1 + ρ∞))"
+    )
 
     def __init__(self, alpha: float = 0.05, beta: float = 0.05):
-        check_nonnegative("alpha", alpha)
-        check_nonnegative("beta", beta)
-        self.alpha = float(alpha)
-        self.beta = float(beta)
+        alpha_p, beta_p = EnergyDecaying.PARAMETERS
+        self.alpha = check_parameter(alpha_p, alpha)
+        self.beta = check_parameter(beta_p, beta)
         self.kinematic_beta = self.beta
 
     @classmethod
     def from_rho_inf(cls, rho_inf: float) -> EnergyDecaying:
         """α = β = (1 − ρ∞)/(2(1 + ρ∞)), for 0 ≤ ρ∞ ≤ 1."""
-        check_finite("rho_inf", rho_inf)
-        if not 0.0 <= rho_inf <= 1.0:
-            raise ValueError(f"rho_inf must be in [0, 1], got {rho_inf!r}")
+        rho_inf = check_parameter(EnergyDecaying.RHO_INF, rho_inf)
         a = (1.0 - rho_inf) / (2.0 * (1.0 + rho_inf))
         return cls(alpha=a, beta=a)
 
@@ -235,10 +240,6 @@ class EnergyDecaying(TwoPointScheme):
         """Closed-form high-frequency spectral radius."""
         a, b = self.alpha, self.beta
         return max(abs(1 - 2 * a) / (1 + 2 * a), abs(1 - 2 * b) / (1 + 2 * b))
-
-    @property
-    def parameters(self) -> dict:
-        return {"alpha": self.alpha, "beta": self.beta}
 
     def internal(self, assembly, qn, q, tangent):
         f, out = assembly.algorithmic(qn, q, self.alpha, tangent)
@@ -264,13 +265,11 @@ class EnergyConserving(EnergyDecaying):
     name = "energy-conserving"
     kernel = chunk_algorithmic
     load_fractions = (0.5,)
+    PARAMETERS = ()
+    RHO_INF = None
 
     def __init__(self):
         super().__init__(alpha=0.0, beta=0.0)
-
-    @property
-    def parameters(self) -> dict:
-        return {}
 
 
 class Midpoint(TwoPointScheme):
@@ -283,6 +282,7 @@ class Midpoint(TwoPointScheme):
     name = "midpoint"
     kernel = chunk_midpoint
     load_fractions = (0.5,)
+    PARAMETERS = ()
 
     def kernel_parameters(self) -> tuple:
         return (0.0, 0.0)
@@ -303,6 +303,7 @@ class Trapezoidal(TwoPointScheme):
     name = "trapezoidal"
     kernel = chunk_trapezoidal
     load_fractions = (0.0, 1.0)
+    PARAMETERS = ()
 
     def kernel_parameters(self) -> tuple:
         return (0.0, 0.0)
@@ -318,8 +319,8 @@ class Trapezoidal(TwoPointScheme):
         f, out = assembly.internal(q, tangent)
         return 0.5 * (self._fn + f), (None if out.tangent is None else 0.5 * out.tangent), out
 
-    def load(self, assembly, t, dt):
-        return 0.5 * (assembly.external_force(t) + assembly.external_force(t + dt))
+    def load(self, assembly, t, dt):  # the end points' loads from inside the step (TimeFunction.limit)
+        return 0.5 * (assembly.external_force(t, +1) + assembly.external_force(t + dt, -1))
 
     def follower_points(self, t, dt):
         return ((t, 0.0, 0.5), (t + dt, 1.0, 0.5))

@@ -45,8 +45,7 @@ from reissner.assembly.compiled import (
     residual_norms,
     round_off_floor,
 )
-from reissner.integrators.base import Integrator, State, StepInfo
-from reissner.model._validate import check_finite, check_nonnegative, check_positive
+from reissner.integrators.base import Integrator, Parameter, State, StepInfo, check_parameter
 from reissner.solvers.compiled_newton import (
     AUX,
     DSTRAIN,
@@ -186,26 +185,22 @@ class NewmarkFamily(Integrator):
     with the tangent ``(1 − α_m)/(β Δt²) M + (1 − α_f) K_T(q_{n+1})`` (K_T the static tangent).
     """
 
+    PARAMETERS = (
+        Parameter("alpha_m", 0.0, upper=1.0, upper_open=True, doc="weight α_m of a_n in the inertia term"),
+        Parameter("alpha_f", 0.0, upper=1.0, upper_open=True, doc="weight α_f of step n in the force terms"),
+        Parameter("beta", None, 0.0, lower_open=True, doc="Newmark β"),
+        Parameter("gamma", None, doc="Newmark γ"),
+    )
+
     def __init__(self, beta: float, gamma: float, alpha_m: float = 0.0, alpha_f: float = 0.0):
-        check_positive("beta", beta)
-        check_finite("gamma", gamma)
-        check_finite("alpha_m", alpha_m)
-        check_finite("alpha_f", alpha_f)
-        if not alpha_m < 1.0:
-            raise ValueError(f"alpha_m must be < 1 (the weight of a_{{n+1}} is 1 − alpha_m), got {alpha_m!r}")
-        if not alpha_f < 1.0:
-            raise ValueError(f"alpha_f must be < 1 (the weight of q_{{n+1}} is 1 − alpha_f), got {alpha_f!r}")
-        self.beta = float(beta)
-        self.gamma = float(gamma)
-        self.alpha_m = float(alpha_m)
-        self.alpha_f = float(alpha_f)
+        alpha_m_p, alpha_f_p, beta_p, gamma_p = NewmarkFamily.PARAMETERS
+        self.beta = check_parameter(beta_p, beta)
+        self.gamma = check_parameter(gamma_p, gamma)
+        self.alpha_m = check_parameter(alpha_m_p, alpha_m)
+        self.alpha_f = check_parameter(alpha_f_p, alpha_f)
 
     kernel = chunk_newmark
     load_fractions = (0.0, 1.0)
-
-    @property
-    def parameters(self) -> dict:
-        return {"alpha_m": self.alpha_m, "alpha_f": self.alpha_f, "beta": self.beta, "gamma": self.gamma}
 
     def kernel_parameters(self) -> tuple:
         return (self.beta, self.gamma, self.alpha_m, self.alpha_f)
@@ -233,11 +228,24 @@ class NewmarkFamily(Integrator):
             qc = [assembly.constrained_values(state.t + k * h) for k in (-1, 0, 1)]
             a[c] = (qc[0] - 2.0 * qc[1] + qc[2]) / (h * h)
         f_int, _ = assembly.internal(state.q, tangent=False)
-        rhs = (assembly.external_force(state.t) - f_int - assembly.mass @ a)[free]
+        rhs = (assembly.external_force(state.t, +1) - f_int - assembly.mass @ a)[free]
         storage = assembly.system.assemble(assembly.element_mass, assembly.point_mass[free])
         a[free] = assembly.system.solve(storage, rhs)
         if not np.all(np.isfinite(a)):
             raise ValueError(f"{type(self).__name__}: initial acceleration is not finite (singular mass?)")
+        return State(state.t, state.q, state.v, {**state.extra, "a": a})
+
+    def at_jump(self, assembly: Assembly, state: State) -> State:
+        """At a load jump ΔF = f_ext(t+) − f_ext(t−) the equilibrium acceleration jumps by M⁻¹ΔF (free
+        dofs): without it a_n would carry the load of the step before into the next one, and a pulse would
+        deliver the impulse ±(1 − γ)Δt ΔF wrong (0.4 N s of 20 on the flying beam at Δt = 0.1)."""
+        jump = assembly.external_force(state.t, +1) - assembly.external_force(state.t, -1)
+        free = assembly.free
+        if not np.any(jump[free]):
+            return state
+        storage = assembly.system.assemble(assembly.element_mass, assembly.point_mass[free])
+        a = np.array(state.extra["a"], dtype=float)
+        a[free] += assembly.system.solve(storage, jump[free])
         return State(state.t, state.q, state.v, {**state.extra, "a": a})
 
     # ------------------------------------------------------------------------------------------- step
@@ -261,7 +269,8 @@ class NewmarkFamily(Integrator):
         free = assembly.free
         b, am, af = self.beta, self.alpha_m, self.alpha_f
         fn, out_n = assembly.internal(qn, tangent=False)
-        f0, f1 = assembly.external_force(state.t), assembly.external_force(state.t + dt)
+        # the end points' loads from inside the step (TimeFunction.limit)
+        f0, f1 = assembly.external_force(state.t, +1), assembly.external_force(state.t + dt, -1)
         fext = (1.0 - af) * f1 + af * f0
         base = qn + dt * vn + (0.5 - b) * dt * dt * an  # q_{n+1} = base + β Δt² a_{n+1}
         ca = 1.0 / (b * dt * dt)
@@ -385,14 +394,14 @@ class Newmark(NewmarkFamily):
     name = "newmark"
     kernel = chunk_newmark
     load_fractions = (0.0, 1.0)
+    PARAMETERS = (
+        Parameter("beta", 0.25, 0.0, lower_open=True, doc="Newmark β (¼ with γ = ½: the trapezoidal rule)"),
+        Parameter("gamma", 0.5, 0.0, doc="Newmark γ (second order only for γ = ½)"),
+    )
 
     def __init__(self, beta: float = 0.25, gamma: float = 0.5):
-        check_nonnegative("gamma", gamma)
-        super().__init__(beta=beta, gamma=gamma)
-
-    @property
-    def parameters(self) -> dict:
-        return {"beta": self.beta, "gamma": self.gamma}
+        beta_p, gamma_p = Newmark.PARAMETERS
+        super().__init__(beta=check_parameter(beta_p, beta), gamma=check_parameter(gamma_p, gamma))
 
     @property
     def rho_inf(self) -> float:
@@ -404,40 +413,44 @@ class HHT(NewmarkFamily):
     """Hilber–Hughes–Taylor α-method: ``M a_{n+1} + (1 + α) f_int(q_{n+1}) − α f_int(q_n) =
     (1 + α) f_ext(t_{n+1}) − α f_ext(t_n)`` with γ = ½ − α, β = (1 − α)²/4, α ∈ [−⅓, 0].
 
-    Give either ``alpha`` or ``rho_inf`` ∈ [½, 1] (ρ∞ = (1 + α)/(1 − α)); the default is α = −0.05. Second
-    order; α = 0 is the trapezoidal rule. No energy identity: the reported balance residual is the energy
-    error.
+    Give either ``hht_alpha`` (α above; named apart from the α of the energy-decaying schemes) or
+    ``rho_inf`` ∈ [½, 1] (ρ∞ = (1 + α)/(1 − α)); the default is α = −0.05. Second order; α = 0 is the
+    trapezoidal rule. No energy identity: the reported balance residual is the energy error.
     """
 
     name = "hht"
     kernel = chunk_newmark
     load_fractions = (0.0, 1.0)
+    PARAMETERS = (
+        Parameter(
+            "hht_alpha", -0.05, -1.0 / 3.0, 0.0, doc="HHT α_H: γ = ½ − α_H, β = (1 − α_H)²/4, α_f = −α_H"
+        ),
+    )
+    RHO_INF = Parameter(
+        "rho_inf", None, 0.5, 1.0, doc="high-frequency spectral radius ρ∞ = (1 + α_H)/(1 − α_H)"
+    )
 
-    def __init__(self, alpha: float | None = None, rho_inf: float | None = None):
-        if alpha is not None and rho_inf is not None:
-            raise ValueError("give either alpha or rho_inf for HHT, not both")
+    def __init__(self, hht_alpha: float | None = None, rho_inf: float | None = None):
+        (alpha_p,) = HHT.PARAMETERS
+        if hht_alpha is not None and rho_inf is not None:
+            raise ValueError("give either hht_alpha or rho_inf for HHT, not both")
         if rho_inf is not None:
-            check_finite("rho_inf", rho_inf)
-            if not 0.5 <= rho_inf <= 1.0:
-                raise ValueError(f"rho_inf must be in [0.5, 1] for HHT, got {rho_inf!r}")
-            alpha = (rho_inf - 1.0) / (rho_inf + 1.0)
-        elif alpha is None:
-            alpha = -0.05
-        check_finite("alpha", alpha)
-        if not -1.0 / 3.0 - 1e-15 <= alpha <= 0.0:
-            raise ValueError(f"alpha must be in [-1/3, 0] for HHT, got {alpha!r}")
-        alpha = max(float(alpha), -1.0 / 3.0)
-        self.alpha = alpha
+            rho_inf = check_parameter(HHT.RHO_INF, rho_inf)
+            hht_alpha = max((rho_inf - 1.0) / (rho_inf + 1.0), alpha_p.lower)  # round-off at ρ∞ = ½
+        elif hht_alpha is None:
+            hht_alpha = alpha_p.default
+        alpha = self.hht_alpha = check_parameter(alpha_p, hht_alpha)
         super().__init__(beta=0.25 * (1.0 - alpha) ** 2, gamma=0.5 - alpha, alpha_m=0.0, alpha_f=-alpha)
+
+    @classmethod
+    def from_rho_inf(cls, rho_inf: float) -> HHT:
+        """α_H = (ρ∞ − 1)/(ρ∞ + 1) for a chosen high-frequency spectral radius ½ ≤ ρ∞ ≤ 1."""
+        return cls(rho_inf=rho_inf)
 
     @property
     def rho_inf(self) -> float:
-        """Closed-form high-frequency spectral radius (1 + α)/(1 − α)."""
-        return (1.0 + self.alpha) / (1.0 - self.alpha)
-
-    @property
-    def parameters(self) -> dict:
-        return {"alpha": self.alpha}
+        """Closed-form high-frequency spectral radius (1 + α_H)/(1 − α_H)."""
+        return (1.0 + self.hht_alpha) / (1.0 - self.hht_alpha)
 
 
 class GeneralizedAlpha(NewmarkFamily):
@@ -452,16 +465,12 @@ class GeneralizedAlpha(NewmarkFamily):
     name = "generalized-alpha"
     kernel = chunk_newmark
     load_fractions = (0.0, 1.0)
+    PARAMETERS = (
+        Parameter("rho_inf", 0.8, 0.0, 1.0, doc="high-frequency spectral radius ρ∞ (α_m, α_f, γ, β from it)"),
+    )
 
     def __init__(self, rho_inf: float = 0.8):
-        check_finite("rho_inf", rho_inf)
-        if not 0.0 <= rho_inf <= 1.0:
-            raise ValueError(f"rho_inf must be in [0, 1], got {rho_inf!r}")
-        self.rho_inf = float(rho_inf)
+        rho_inf = self.rho_inf = check_parameter(GeneralizedAlpha.PARAMETERS[0], rho_inf)
         am = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0)
         af = rho_inf / (rho_inf + 1.0)
         super().__init__(beta=0.25 * (1.0 - am + af) ** 2, gamma=0.5 - am + af, alpha_m=am, alpha_f=af)
-
-    @property
-    def parameters(self) -> dict:
-        return {"rho_inf": self.rho_inf}

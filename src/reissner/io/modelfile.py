@@ -45,10 +45,11 @@ class AnalysisSettings:
     """The ``[analysis]`` table after validation.
 
     kind: "dynamic", "static", "static-arclength" or "static-displacement". Dynamic: ``integrator`` (registry
-    name), ``integrator_parameters`` (the given ``alpha``, ``beta``, ``gamma``, ``c``, ``rho_inf``), ``dt``
-    and ``t_end`` (s), ``save_every`` (every k-th step is stored), ``max_cutbacks`` (None: the default of
-    :class:`StepControl`). Path following: ``path``, keyword arguments of :func:`reissner.solve_arclength`
-    (``static-arclength``, ``monitor`` resolved to (node index, dof)) or of
+    name), ``integrator_parameters`` (the given keys of :data:`reissner.io.schema.INTEGRATOR_PARAMETERS`, the
+    parameters the schemes declare), ``dt`` and ``t_end`` (s), ``save_every`` (every k-th step is stored),
+    ``max_cutbacks`` (None: the default of :class:`StepControl`). Path following: ``path``, keyword
+    arguments of :func:`reissner.solve_arclength` (``static-arclength``, ``monitor`` resolved to (node
+    index, dof)) or of
     :func:`reissner.solve_displacement_control` (``static-displacement``: ``node``, ``dof``, ``target``,
     ``n_steps``, ``max_cutbacks`` if given); :meth:`solve_static` runs either. Static:
     ``n_steps`` equal load increments of λ from 0 to 1,
@@ -143,8 +144,9 @@ def load_model(path: str | Path, *, overrides: dict[str, Any] | None = None) -> 
     """Read, validate and build the model file at ``path``.
 
     ``overrides`` replaces keys of the ``[analysis]`` table before validation (the command line's ``--dt``,
-    ``--integrator``, …); a changed ``integrator`` drops the file's ``alpha``, ``beta`` and ``rho_inf`` unless
-    they are overridden too. Raises :class:`ModelFileError` naming the file and the key path of each problem.
+    ``--integrator``, …); a changed ``integrator`` drops the file's integrator parameters unless they are
+    overridden too, and a scheme's ``rho_inf`` (``RHO_INF``) and its other parameters replace each other.
+    Raises :class:`ModelFileError` naming the file and the key path of each problem.
     """
     path = Path(path)
     try:
@@ -217,11 +219,17 @@ def _apply_overrides(raw: dict, overrides: dict) -> dict:
     if "integrator" in overrides and overrides["integrator"] != table.get("integrator"):
         for key in S.INTEGRATOR_PARAMETERS:
             table.pop(key, None)
-    if any(k in overrides for k in ("alpha", "beta")):
-        table.pop("rho_inf", None)
-    if "rho_inf" in overrides:
-        table.pop("alpha", None)
-        table.pop("beta", None)
+    from reissner.integrators import INTEGRATORS
+
+    name = overrides.get("integrator", table.get("integrator", DEFAULT_INTEGRATOR))
+    cls = INTEGRATORS.get(name) if isinstance(name, str) else None
+    if cls is not None and cls.RHO_INF is not None:  # rho_inf and the other parameters replace each other
+        alternative, primary = cls.RHO_INF.name, [p.name for p in cls.PARAMETERS]
+        if any(k in overrides for k in primary):
+            table.pop(alternative, None)
+        if alternative in overrides:
+            for key in primary:
+                table.pop(key, None)
     table.update(overrides)
     raw["analysis"] = table
     return raw

@@ -16,6 +16,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, create_model, model_validator
 from pydantic_core import PydanticCustomError
 
+from reissner.integrators import parameter_names
 from reissner.model.timefunctions import TIME_FUNCTIONS
 
 __all__ = ["ModelSpec", "SCHEMA_VERSION", "NAME_PATTERN"]
@@ -383,9 +384,10 @@ class InitialVelocity(Strict):
 
 
 # --------------------------------------------------------------------------------------------- analysis
-#: Integrator parameters of ``[analysis]``; which integrator takes which is checked by
-#: :func:`reissner.integrators.make_integrator`.
-INTEGRATOR_PARAMETERS = ("alpha", "beta", "gamma", "c", "rho_inf")
+#: Integrator parameters of ``[analysis]``: the names the registry's schemes declare
+#: (:func:`reissner.integrators.parameter_names`); which integrator takes which, and their ranges, are
+#: checked by :func:`reissner.integrators.make_integrator` from the same declarations.
+INTEGRATOR_PARAMETERS = parameter_names()
 NewtonValue = Annotated[
     Annotated[float, Tag("<float>")] | Annotated[int, Tag("<int>")] | Annotated[bool, Tag("<bool>")],
     Discriminator(
@@ -431,17 +433,24 @@ def _either(words: list[str]) -> str:
     return words[0] if len(words) == 1 else f"{', '.join(words[:-1])} or {words[-1]}"
 
 
-class Analysis(Strict):
-    """What to compute: a dynamic run (integrator, dt, t_end), a static load stepping (n_steps), a static
-    path by arc length (static-arclength) or by displacement control at a node (static-displacement)."""
-
+class _AnalysisHead(Strict):
     kind: Literal["dynamic", "static", "static-arclength", "static-displacement"] = "dynamic"
     integrator: str | None = None
-    alpha: float | None = None
-    beta: float | None = None
-    gamma: float | None = None
-    c: float | None = None
-    rho_inf: Annotated[float, Field(ge=0, le=1)] | None = None
+
+
+#: ``kind``, ``integrator`` and one optional number per name of :data:`INTEGRATOR_PARAMETERS`.
+_AnalysisScheme = create_model(
+    "_AnalysisScheme",
+    __base__=_AnalysisHead,
+    **{name: (float | None, None) for name in INTEGRATOR_PARAMETERS},
+)
+
+
+class Analysis(_AnalysisScheme):
+    """What to compute: a dynamic run (integrator, its parameters, dt, t_end), a static load stepping
+    (n_steps), a static path by arc length (static-arclength) or by displacement control at a node
+    (static-displacement)."""
+
     dt: Positive | None = None
     t_end: Positive | None = None
     save_every: Count = 1

@@ -26,12 +26,23 @@ __all__ = [
 
 
 class TimeFunction:
-    """Base class: ``f(t)`` is the load factor at time ``t`` (s); arrays broadcast."""
+    """Base class: ``f(t)`` is the load factor at time ``t`` (s); arrays broadcast.
+
+    At a jump (a :class:`RectangularPulse`'s ends) ``f(t)`` is the mean of the one-sided limits, and
+    ``limit(t, side)`` gives the limit from the left (side −1) or the right (side +1). The time loop
+    evaluates a step's end-point loads with the limits from inside the step (t_n from the right, t_{n+1}
+    from the left) and interior points with ``f``: every scheme then receives the exact impulse of a pulse
+    whose ends fall on time nodes or mid-points, whatever the round-off of the times."""
 
     kind: str = ""
 
     def __call__(self, t):  # pragma: no cover - abstract
         raise NotImplementedError
+
+    def limit(self, t, side: int):
+        """The one-sided limit at t from the left (side < 0) or the right (side > 0); f(t) for side 0 and
+        for continuous functions."""
+        return self(t)
 
     def to_dict(self) -> dict:
         """Plain-data description (the model-file form)."""
@@ -75,7 +86,8 @@ class Ramp(TimeFunction):
 
 @dataclass(frozen=True)
 class RectangularPulse(TimeFunction):
-    """``value`` for ``t_start <= t <= t_end``, 0 otherwise."""
+    """``value`` for ``t_start < t < t_end``, 0 outside, ``value/2`` at the two jumps (the mean of the
+    one-sided limits; :meth:`limit` gives each)."""
 
     t_start: float = 0.0
     t_end: float = 1.0
@@ -89,7 +101,18 @@ class RectangularPulse(TimeFunction):
 
     def __call__(self, t):
         t = np.asarray(t, dtype=float)
-        return np.where((t >= self.t_start) & (t <= self.t_end), self.value, 0.0)[()]
+        inside = np.where((t > self.t_start) & (t < self.t_end), self.value, 0.0)
+        return np.where((t == self.t_start) | (t == self.t_end), 0.5 * self.value, inside)[()]
+
+    def limit(self, t, side: int):
+        if side == 0:
+            return self(t)
+        t = np.asarray(t, dtype=float)
+        if side > 0:  # from the right: on at t_start, off at t_end
+            on = (t >= self.t_start) & (t < self.t_end)
+        else:  # from the left: off at t_start, on at t_end
+            on = (t > self.t_start) & (t <= self.t_end)
+        return np.where(on, self.value, 0.0)[()]
 
 
 @dataclass(frozen=True)

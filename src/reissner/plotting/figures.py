@@ -106,7 +106,13 @@ def _title_line(ds) -> str:
 
 
 def _greek(key: str) -> str:
-    return {"alpha": r"$\alpha$", "beta": r"$\beta$", "rho_inf": r"$\rho_\infty$"}.get(key, key)
+    symbols = {
+        "alpha": r"$\alpha$",
+        "beta": r"$\beta$",
+        "hht_alpha": r"$\alpha_H$",
+        "rho_inf": r"$\rho_\infty$",
+    }
+    return symbols.get(key, key)
 
 
 def _labels(ds, attr: str, indices: Sequence[int], kind: str) -> list[str]:

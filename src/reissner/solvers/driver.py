@@ -147,13 +147,15 @@ def drive(
 _VECTORISED = (Constant, Ramp, RectangularPulse, Hat, PiecewiseLinear)
 
 
-def load_factors(time_functions, times: np.ndarray, out: np.ndarray) -> None:
-    """out[..., i] = float(time_functions[i](times[...])) (the factors of ``Assembly.external_force``)."""
+def load_factors(time_functions, times: np.ndarray, sides: np.ndarray, out: np.ndarray) -> None:
+    """out[k, f, i] = time_functions[i].limit(times[k, f], sides[f]) (the factors of
+    ``Assembly.external_force``) for times [K, nf] and sides [nf]."""
     for i, tf in enumerate(time_functions):
-        if type(tf) in _VECTORISED:
-            out[..., i] = tf(times)
-        else:
-            out[..., i] = np.vectorize(lambda t, tf=tf: float(tf(t)))(times)
+        for f, side in enumerate(sides):
+            if type(tf) in _VECTORISED:
+                out[:, f, i] = tf.limit(times[:, f], int(side))
+            else:
+                out[:, f, i] = [float(tf.limit(t, int(side))) for t in times[:, f]]
 
 
 @dataclass(frozen=True)
@@ -172,9 +174,9 @@ class CompiledScheme:
 
 
 class ChunkRunner:
-    """Buffers of the compiled loop for one run of one scheme on one assembly: steps of dt (the last of
-    h_last, step n_steps), save_every, chunks of up to ``capacity`` steps. :meth:`run` allocates nothing
-    per step."""
+    """Buffers of the compiled loop for one run of one scheme on one assembly: the time grid t_k = t_start
+    + k·dt, k < n_steps, and t_{n_steps} = t_end (computed from k, never summed), save_every, chunks of up
+    to ``capacity`` steps. :meth:`run` allocates nothing per step."""
 
     def __init__(
         self,
@@ -182,20 +184,24 @@ class ChunkRunner:
         m: CompiledModel,
         scheme: CompiledScheme,
         newton: NewtonOptions,
+        t_start: float,
         dt: float,
-        h_last: float,
+        t_end: float,
         n_steps: int,
         save_every: int,
         capacity: int,
     ):
         self.asm, self.m, self.scheme = assembly, m, scheme
-        self.dt, self.h_last, self.n_steps = float(dt), float(h_last), int(n_steps)
+        self.t_start, self.dt, self.t_end = float(t_start), float(dt), float(t_end)
+        self.n_steps = int(n_steps)
         self.capacity = k = int(capacity)
         nd, ne = assembly.n_dofs, m.props.shape[0]
         system = assembly.system if scheme.system is None else scheme.system
         self.work = make_work(system.n, system.bandwidth, nd, ne, newton.max_iterations)
         nfr = len(scheme.load_fractions)
         self.fractions = np.array(scheme.load_fractions, dtype=float)
+        # a step's end-point loads are the limits from inside the step (TimeFunction.limit)
+        self.sides = np.where(self.fractions == 0.0, 1, np.where(self.fractions == 1.0, -1, 0))
         nc = m.constrained.size
         z = np.zeros
         self.data = StepData(
@@ -232,25 +238,25 @@ class ChunkRunner:
     def run(self, q, v, a, t, first, count, sums, counts, h=None):
         """Steps first … first + count − 1 (count ≤ capacity) from (q, v, a) at time t (s); q, v, a, sums
         [4] (work, reaction work, D_α, D_β) and counts [4] (steps, total, max, last Newton iterations) are
-        updated in place. ``h`` overrides the step length of a single step. Returns (steps done, status
+        updated in place; t (s) is the state's time, the grid's node first − 1 unless ``h`` gives the length
+        of a single step from t. Returns (steps done, status
         of the failed step or −1, its Newton iterations). Per step k done: ``its[k]``, ``cnt[k]``,
         ``sums_out[k]``, the end time ``times[k + 1]``; per saved step, in order, the ``rec_*`` rows;
         ``data.state[REACT]`` the last step's reactions."""
         asm = self.asm
-        hs = self.hs[:count]
-        hs[:] = self.dt
+        times = self.times[: count + 1]
         if h is not None:
-            hs[:] = h
-        elif first + count - 1 == self.n_steps:
-            hs[-1] = self.h_last
-        times = self.times[: count + 1]  # the running sum t + h + h + … (cumsum adds in sequence)
-        times[0] = t
-        times[1:] = hs
-        np.cumsum(times, out=times)
+            times[0], times[1] = t, t + h
+        else:  # the grid: t_k from k, the last node exactly t_end
+            times[:] = self.t_start + np.arange(first - 1, first + count) * self.dt
+            if first + count - 1 == self.n_steps:
+                times[-1] = self.t_end
+        hs = self.hs[:count]
+        np.subtract(times[1:], times[:-1], out=hs)
         factors = self.factors[:count]
         if self.time_functions:
             at = times[:-1, None] + self.fractions[None, :] * hs[:, None]
-            load_factors(self.time_functions, at, factors)
+            load_factors(self.time_functions, at, self.sides, factors)
         cvtab = self.cvtab
         if self.prescribed:
             cvtab = self.cvtab[:count]

@@ -32,6 +32,11 @@ class NewtonOptions:
 
     def __post_init__(self):
         check_positive("NewtonOptions.rtol", self.rtol)
+        if not self.rtol < 1.0:
+            raise ValueError(
+                "NewtonOptions.rtol must be < 1 (a residual relative to the step's force scale), "
+                f"got {self.rtol!r}"
+            )
         check_positive("NewtonOptions.xtol", self.xtol)
         check_int("NewtonOptions.max_iterations", self.max_iterations, minimum=1)
 
@@ -109,7 +114,8 @@ def newton_solve(
 def _predicted_converged(residuals: list[float], target: float) -> bool:
     """Whether the residual after the latest correction is expected far below ``target`` (Newton's
     quadratic rate from the last two norms, r₊ ≈ r³/r₋²): then its evaluation skips the matrix. The same
-    rule as :func:`reissner.solvers.fused.predicted_converged`; a wrong guess costs one more evaluation."""
+    rule as :func:`reissner.solvers.compiled_newton.predicted_converged`; a wrong guess costs one more
+    evaluation."""
     if len(residuals) < 2:
         return False
     r, r_prev = residuals[-1], residuals[-2]

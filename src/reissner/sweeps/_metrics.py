@@ -123,14 +123,7 @@ def case_metrics(result, model, metrics: dict) -> tuple[dict[str, float], dict[s
     s = result.series
     E, W, Wr = s("energy_total"), s("work_external"), s("work_reactions")
     drift = E - E[0] - W - Wr
-    scale = max(
-        float(np.max(np.abs(s("energy_kinetic")))),
-        float(np.max(np.abs(s("energy_strain")))),
-        float(np.ptp(s("energy_gravity"))),
-        float(np.max(np.abs(W))),
-        float(np.max(np.abs(Wr))),
-        1e-300,
-    )
+    scale = result.energy_scale
     out["energy_drift"] = float(drift[-1])
     out["energy_drift_max"] = float(np.max(np.abs(drift)))
     out["energy_drift_rel"] = out["energy_drift_max"] / scale
