@@ -1,4 +1,4 @@
-"""Reproduce the seed paper's swinging-pendulum comparison (BENCHMARKS.md B3, as reconstructed).
+"""Reproduce the seed paper's swinging-pendulum comparison (docs/benchmarks.md B3, as reconstructed).
 
     python examples/seed_paper.py --out DIR [--quick]
 

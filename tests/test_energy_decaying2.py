@@ -1,4 +1,4 @@
-"""Second-order energy-decaying scheme (THEORY.md §4b): tangent, energy identity and decay, spectral
+"""Second-order energy-decaying scheme (docs/theory.md §4b): tangent, energy identity and decay, spectral
 properties from the code, time order, and the flying beam against ED."""
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Energy–momentum scheme (THEORY.md §3b): kernel identities and tangent, exact E, P and H, discrete balances
+"""Energy–momentum scheme (docs/theory.md §3b): kernel identities and tangent, exact E, P and H, discrete balances
 under load, supports, Newton cost and quadratic convergence, time order."""
 
 import numpy as np

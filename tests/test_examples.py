@@ -1,4 +1,4 @@
-"""Every example model file runs and shows what its benchmark is known to show (BENCHMARKS.md B1, B4, B5)."""
+"""Every example model file runs and shows what its benchmark is known to show (docs/benchmarks.md B1–B5)."""
 
 from __future__ import annotations
 
@@ -97,7 +97,7 @@ def test_spin_up_b2():
 
 @pytest.mark.parametrize("name", ["swinging_pendulum.toml", "swinging_pendulum_link.toml"])
 def test_swinging_pendulum_files_match_the_library_model(name):
-    """The files build the reconstruction of BENCHMARKS B3 exactly as reissner.model.library does, and a
+    """The files build the reconstruction of docs/benchmarks.md B3 exactly as reissner.model.library does, and a
     short run closes the energy balance with gravity in the energy."""
     from reissner.assembly import Assembly
     from reissner.model.library import swinging_pendulum

@@ -99,7 +99,7 @@ def test_midpoint_conserves_angular_momentum_ec_does_not_exactly(b1_ec):
     assert np.ptp(H) <= 1e-10 * np.abs(H).max()
     H_ec = b1_ec.angular_momentum[after_pulse(b1_ec)]
     drift = np.ptp(H_ec) / np.abs(H_ec).max()
-    assert 1e-5 < drift < 1e-2  # THEORY §3: O(Δθ²), measured 1.2e-3 at Δt = 0.1
+    assert 1e-5 < drift < 1e-2  # docs/theory.md §3: O(Δθ²), measured 1.2e-3 at Δt = 0.1
 
 
 def _omega_max(model):

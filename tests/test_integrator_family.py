@@ -67,7 +67,7 @@ def test_registry_and_parameters():
 
 
 def test_generalized_alpha_weights_on_step_n():
-    """THEORY §5: α_m = (2ρ∞−1)/(ρ∞+1), α_f = ρ∞/(ρ∞+1), γ = ½ − α_m + α_f, β = ¼(1 − α_m + α_f)²."""
+    """docs/theory.md §5: α_m = (2ρ∞−1)/(ρ∞+1), α_f = ρ∞/(ρ∞+1), γ = ½ − α_m + α_f, β = ¼(1 − α_m + α_f)²."""
     g = GeneralizedAlpha(0.6)
     am, af = 0.2 / 1.6, 0.6 / 1.6
     assert (g.alpha_m, g.alpha_f) == pytest.approx((am, af), abs=1e-15)

@@ -70,7 +70,7 @@ def test_no_moment_through_a_hinge_under_refinement():
 
 
 def test_gravity_pendulum_conserves_kinetic_strain_and_gravitational_energy():
-    """The seed's flexible pendulum (BENCHMARKS B3): aluminium beam, 0.5 kg tip mass, released from
+    """The seed's flexible pendulum (docs/benchmarks.md B3): aluminium beam, 0.5 kg tip mass, released from
     horizontal. EC keeps T + V + V_g to 1e-9 of the gravitational energy exchanged."""
     sec = reissner.Section.from_material(E=73e9, G=100 * 73e9, A=5e-5, I=0.01 * 0.005**3 / 12, rho=2700.0)
     m = reissner.Model("pendulum")

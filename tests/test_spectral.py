@@ -1,4 +1,4 @@
-"""Spectral analysis from the code (THEORY.md §6): the oscillator model, ρ∞ against the closed forms,
+"""Spectral analysis from the code (docs/theory.md §6): the oscillator model, ρ∞ against the closed forms,
 accuracy at small Ω, the generalized-α family against its textbook amplification matrix, outputs and CLI."""
 
 import argparse

@@ -33,7 +33,7 @@ path also its arc lengths and the monitored displacement, and its status), q of 
 every step, q and the resultants at the last step.
 
 Layout of the file: ``manifest`` is a JSON text (the cases with their plain values, the versions of Python,
-numpy and numba, and the sha256 of each example file); every array is stored under ``<case id>|<field>``;
+numpy and numba, and the sha256 of each example file's parsed content); every array is stored under ``<case id>|<field>``;
 :func:`load_reference` reads it back.
 
 Cases recorded again after an intended change of their results are listed in :data:`RERECORDED` with the
@@ -52,6 +52,7 @@ import hashlib
 import json
 import platform
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -170,7 +171,10 @@ CASES = _cases()
 
 
 def file_sha256(file: str) -> str:
-    return hashlib.sha256((EXAMPLES / file).read_bytes()).hexdigest()
+    """sha256 of the example's content (its parsed TOML, keys sorted): comments and layout do not count."""
+    with open(EXAMPLES / file, "rb") as fh:
+        content = tomllib.load(fh)
+    return hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()
 
 
 def make_case_integrator(case: dict, analysis):

@@ -1,6 +1,6 @@
 """Checkpoints: everything needed to continue a run so that it gives bitwise the same results.
 
-Format (documented in docs/checkpoint.md): a NumPy ``.npz`` archive, read with ``allow_pickle=False`` —
+Format (documented in docs/robustness.md): a NumPy ``.npz`` archive, read with ``allow_pickle=False`` —
 no pickles. Arrays: ``q``, ``v`` [n_dofs]; ``extra__NAME`` for each scheme-specific state array;
 ``reactions`` [n_nodes, 3] (optional); ``iterations`` [4] (steps done, Newton iterations in total, the most
 in one step, those of the last step). A JSON

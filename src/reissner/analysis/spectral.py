@@ -1,4 +1,4 @@
-"""Spectral analysis of a time integrator, computed from the library's own code (THEORY.md §6).
+"""Spectral analysis of a time integrator, computed from the library's own code (docs/theory.md §6).
 
 The model problem ``ü + ω² u = 0`` is built as a Reissner model (:func:`oscillator_model`): one element
 from (0, 0) to (L, 0), node 0 clamped, node 1 with y and θ fixed, a point mass m at node 1, rhoA = rhoI = 0
@@ -249,7 +249,7 @@ def spectral_study(integrators: Sequence[Integrator], omegas: Sequence[float] | 
             "Omega": ("Omega", omegas, {"long_name": "Ω = ω Δt", "units": "1"}),
         },
         attrs={
-            "title": "spectral analysis of reissner integrators (THEORY.md §6)",
+            "title": "spectral analysis of reissner integrators (docs/theory.md §6)",
             "model": "one-dof linear oscillator built as a Reissner model, omega = 1, dt = Omega",
         },
     )

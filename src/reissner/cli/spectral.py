@@ -1,4 +1,4 @@
-"""``reissner spectral``: spectral analysis of integrators from the library's own code (THEORY.md §6).
+"""``reissner spectral``: spectral analysis of integrators from the library's own code (docs/theory.md §6).
 
     reissner spectral [--integrator NAME[:key=value,...] ...] [--out DIR] [--omega-min W] [--omega-max W]
                       [--points N]

@@ -1,4 +1,4 @@
-"""Compiled (numba) element block of the second-order energy-decaying scheme (ED2, THEORY.md §4b).
+"""Compiled (numba) element block of the second-order energy-decaying scheme (ED2, docs/theory.md §4b).
 
 Per element, with the configurations q_n, q_a, q_b of the step start and of the two stages, the block of
 :meth:`reissner.integrators.energy_decaying2.EnergyDecaying2.residual` is

@@ -1,4 +1,4 @@
-"""Energy–momentum (EM) element kernel of THEORY.md §3b: exact discrete gradient of the linear element's
+"""Energy–momentum (EM) element kernel of docs/theory.md §3b: exact discrete gradient of the linear element's
 strain energy under Cayley nodal rotation updates.
 
 Element unknowns ``x_e = (Δr₁, w₁, Δr₂, w₂)`` [ne, 6] with ``w_i = 2 tan(Δθ_i/2)``, element configurations
@@ -15,18 +15,19 @@ The directors are offset per element and step so that both start the step at the
     Γ₁ = s N_a / L − Γ₀,₁ ,   Γ₂ = s N_b / L − Γ₀,₂ ,   κ = (θ₂ − θ₁)/L
 
 are exactly the element's strains, for curved references and rigid corners too (only θ_g and θ₂ − θ₁ enter).
-THEORY §3b's choice ψ_i = θ_i is the same construction with a fixed offset; the per-step offset moves the
+The choice ψ_i = θ_i is the same construction with a fixed offset; the per-step offset moves the
 invariants' only singularity from a kink ``|θ₂ − θ₁| = π`` in one element (reached by a soft beam rolled
-up by a large moment) to a relative rotation *increment* ``|Δθ₂ − Δθ₁| = π`` within one step.
+up by a large moment) to a relative rotation *increment* ``|Δθ₂ − Δθ₁| = π`` within one step
+(docs/theory.md §3b).
 
-The rows ``Da, Db, Dφ`` (THEORY §3b) satisfy ``Da·x_e = Δa``, ``Db·x_e = Δb``, ``Dφ·x_e = Δφ`` exactly, so
-``f_e·x_e = V_{n+1} − V_n``, and they annihilate translations and the mid-point rigid rotation
-``(0, 1, J d_m, 1)``, so linear and angular momentum are exact. The tangent ``∂f_e/∂x_e`` is analytic; it
-is checked against complex-step differentiation in ``tests/test_energy_momentum.py`` (the kernel accepts
-complex input for that purpose). Measured cost of force + tangent on the 2-core development machine
+The rows ``Da, Db, Dφ`` (docs/theory.md §3b) satisfy ``Da·x_e = Δa``, ``Db·x_e = Δb``, ``Dφ·x_e = Δφ``
+exactly, so ``f_e·x_e = V_{n+1} − V_n``, and they annihilate translations and the mid-point rigid rotation
+``(0, 1, J d_m, 1)``, so linear and angular momentum are exact. The tangent ``∂f_e/∂x_e`` is analytic; it is
+checked against complex-step differentiation in ``tests/test_energy_momentum.py`` (the kernel accepts complex
+input for that purpose). Measured cost of force + tangent on the 2-core development machine
 (``tests/test_energy_momentum.py::test_kernel_cost``, slow): 10 elements 0.74 ms, 1 000 elements 6.5 ms —
-about 2× the numpy EC kernel :func:`reissner.elements.linear.algorithmic_force` and 15–100× the compiled
-EC kernel. A numba port would remove most of the gap; per step EM costs about 4× an EC step at 10 elements.
+about 2× the numpy EC kernel :func:`reissner.elements.linear.algorithmic_force` and 15–100× the compiled EC
+kernel. A numba port would remove most of the gap; per step EM costs about 4× an EC step at 10 elements.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ An element of order ``p`` has ``p + 1`` equally spaced nodes on ξ ∈ [−1, 1]
 with the Lagrange polynomials ``N_a(ξ)``; element dofs are ordered ``(x_a, y_a, θ_a)`` node by node
 (``3(p+1)`` of them). Strains are sampled at the ``p`` Gauss–Legendre points (reduced integration, free of
 shear and membrane locking); the mass matrix uses ``p + 1`` points (exact for straight elements). At each
-Gauss point ``g`` (THEORY.md §2–§3):
+Gauss point ``g`` (docs/theory.md §2–§3):
 
     r′_g = Σ_a N_a′(ξ_g) r_a / J_g,   θ_g = θ₀(ξ_g) + Σ_a N_a(ξ_g) θ_a,   κ_g = Σ_a N_a′(ξ_g) θ_a / J_g,
     Γ_g = R(θ_g)ᵀ r′_g − Γ₀,g ,

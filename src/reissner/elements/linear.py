@@ -2,7 +2,7 @@
 
 All kernels are vectorised over elements (element axis first); element dofs are ordered
 ``(x1, y1, θ1, x2, y2, θ2)``. One Gauss point (reduced integration, free of shear locking; exact for the
-element-constant curvature). Notation follows THEORY.md §2–§4: ``r′ = (r₂ − r₁)/L``,
+element-constant curvature). Notation follows docs/theory.md §2–§4: ``r′ = (r₂ − r₁)/L``,
 ``θ_g = θ₀,g + (θ₁ + θ₂)/2``,
 ``Γ = R(θ_g)ᵀ r′ − Γ₀``, ``κ = (θ₂ − θ₁)/L``.
 

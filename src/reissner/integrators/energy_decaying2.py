@@ -1,4 +1,4 @@
-"""Second-order energy-decaying scheme (ED2, THEORY.md §4b): two coupled half-steps per step."""
+"""Second-order energy-decaying scheme (ED2, docs/theory.md §4b): two coupled half-steps per step."""
 
 from __future__ import annotations
 
@@ -253,8 +253,8 @@ def chunk_energy_decaying2(
 
 
 def _increment_operator(data: ElementData, qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
-    """L·B_alg(q_a, q_b) [ne, 3, 6]: the exact strain-increment operator of THEORY §3 (rows Γ₁, Γ₂, κ), so
-    that ``L·B_alg (q_b − q_a) = L (S_b − S_a)``; with q_a = q_b it is ``L ∂S/∂q``."""
+    """L·B_alg(q_a, q_b) [ne, 3, 6]: the exact strain-increment operator of docs/theory.md §3 (rows Γ₁, Γ₂,
+    κ), so that ``L·B_alg (q_b − q_a) = L (S_b − S_a)``; with q_a = q_b it is ``L ∂S/∂q``."""
     L = data.length
     rpm = 0.5 * ((qa[:, 3:5] - qa[:, 0:2]) + (qb[:, 3:5] - qb[:, 0:2])) / L[:, None]
     tha = data.theta0 + 0.5 * (qa[:, 2] + qa[:, 5])
@@ -310,7 +310,7 @@ def _strains(data: ElementData, qe: np.ndarray) -> np.ndarray:
 
 
 class EnergyDecaying2(Integrator):
-    """Second-order energy-decaying scheme (THEORY.md §4b).
+    """Second-order energy-decaying scheme (docs/theory.md §4b).
 
     Two half-steps ``q_n → q_a → q_b = q_{n+1}`` (``h_s = Δt/2``), solved together in one Newton system of
     size 2n over ``(q_a, q_b)``, with the EC force between two configurations (§3) fed with the stresses
@@ -432,7 +432,8 @@ class EnergyDecaying2(Integrator):
         return storage
 
     def velocities(self, qn, vn, qa, qb, hs):
-        """Stage velocities (v_a, v_b) from the linear kinematic relations (closed form, THEORY §4b)."""
+        """Stage velocities (v_a, v_b) from the linear kinematic relations (closed form,
+        docs/theory.md §4b)."""
         b = self.beta
         r1 = (qa - qn) / hs - 0.5 * vn + b * vn
         r2 = (qb - qa) / hs - b * vn

@@ -1,4 +1,4 @@
-"""Energy–momentum scheme (EM, THEORY.md §3b): exact energy, linear and angular momentum."""
+"""Energy–momentum scheme (EM, docs/theory.md §3b): exact energy, linear and angular momentum."""
 
 from __future__ import annotations
 
@@ -147,7 +147,7 @@ def chunk_energy_momentum(
 
 
 class EnergyMomentum(Integrator):
-    """Energy–momentum scheme over the linear Reissner element (THEORY.md §3b).
+    """Energy–momentum scheme over the linear Reissner element (docs/theory.md §3b).
 
     Positions by the mid-point rule ``Δr = Δt v_m``; each nodal rotation by a Cayley step
     ``w = 2 tan(Δθ/2) = Δt (ω_n + ω_{n+1})/2``. Newton unknowns ``x = (Δr_i, w_i)`` on the free dofs,

@@ -1,9 +1,9 @@
 """Gams–Planinc–Saje-type viscous dissipation on the energy-conserving scheme — a labelled RECONSTRUCTION.
 
 Gams, Planinc & Saje (2007, Comput. Mech. 41:17–29) add a heuristic viscosity-type dissipation to an
-energy-conserving scheme. Their formula was not available to us (THEORY.md §5); what is implemented here is
-a reconstruction with the same idea, not their published scheme: the EC scheme of THEORY.md §3 plus a viscous
-stress proportional to the algorithmic strain rate,
+energy-conserving scheme. Their formula was not available to us (docs/theory.md §5); what is implemented
+here is a reconstruction with the same idea, not their published scheme: the EC scheme of docs/theory.md §3
+plus a viscous stress proportional to the algorithmic strain rate,
 
     N_alg = C Γ_m + η C ΔΓ/Δt,    M_alg = EI κ_m + η EI Δκ/Δt,    η = c·Δt (s),
 

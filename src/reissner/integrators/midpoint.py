@@ -201,7 +201,7 @@ def chunk_trapezoidal(m, w, s, c, hs, factors, cvtab, ipar, sums, counts, per_st
 
 
 class EnergyDecaying(TwoPointScheme):
-    """Energy-decaying mid-point scheme (THEORY.md §4, the seed's eqs. 17–20).
+    """Energy-decaying mid-point scheme (docs/theory.md §4, the seed's eqs. 17–20).
 
     ``N_alg = C(Γ_m + α ΔΓ)``, ``M_alg = EI(κ_m + α Δκ)`` with the exact strain-increment operator, and
     ``Δq = Δt (v_m + β Δv)``; loads at t_{n+½}. Exactly:
@@ -256,10 +256,10 @@ class EnergyDecaying(TwoPointScheme):
 
 
 class EnergyConserving(EnergyDecaying):
-    """Energy-conserving mid-point scheme (THEORY.md §3): ED with α = β = 0.
+    """Energy-conserving mid-point scheme (docs/theory.md §3): ED with α = β = 0.
 
     Total energy is conserved to the Newton tolerance when no load acts (``ΔE = f_ext(t_{n+½})·Δq``);
-    linear momentum exactly; angular momentum only to O(Δθ²) (see THEORY.md §3). Second order.
+    linear momentum exactly; angular momentum only to O(Δθ²) (see docs/theory.md §3). Second order.
     """
 
     name = "energy-conserving"

@@ -1,4 +1,4 @@
-"""The Newmark family: Newmark(β, γ), HHT-α and generalized-α (Chung & Hulbert 1993), THEORY.md §5.
+"""The Newmark family: Newmark(β, γ), HHT-α and generalized-α (Chung & Hulbert 1993), docs/theory.md §5.
 
 All three are one scheme with weights on step n (the Chung–Hulbert convention, as in Exudyn and BeamDyn;
 OpenSees and PETSc put the weights on step n+1):
@@ -454,7 +454,7 @@ class HHT(NewmarkFamily):
 
 
 class GeneralizedAlpha(NewmarkFamily):
-    """Generalized-α of Chung & Hulbert (1993) with weights on step n (THEORY.md §5):
+    """Generalized-α of Chung & Hulbert (1993) with weights on step n (docs/theory.md §5):
     ``α_m = (2ρ∞ − 1)/(ρ∞ + 1)``, ``α_f = ρ∞/(ρ∞ + 1)``, ``γ = ½ − α_m + α_f``, ``β = ¼(1 − α_m + α_f)²``.
 
     ``rho_inf`` ∈ [0, 1] is the high-frequency spectral radius (at Ω → ∞ all three eigenvalues of the

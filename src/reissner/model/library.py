@@ -1,4 +1,4 @@
-"""Benchmark models of ../shared/BENCHMARKS.md, built through the Python API (used by tests and examples)."""
+"""Benchmark models of docs/benchmarks.md, built through the Python API (used by tests and examples)."""
 
 from __future__ import annotations
 
@@ -65,7 +65,7 @@ def tip_loaded_cantilever(
 
 
 def swinging_pendulum(n_elements: int = 10, rigid_link: bool = False) -> Model:
-    """B3, the seed paper's example as reconstructed in BENCHMARKS.md: an aluminium beam (E = 73 GPa,
+    """B3, the seed paper's example as reconstructed in docs/benchmarks.md: an aluminium beam (E = 73 GPa,
     G = 100E, ρ = 2700 kg/m³, 0.01 m × 0.005 m section, bending about the thin side), 1 m long, pinned at
     the origin, horizontal along +x, at rest, with a 0.5 kg lumped mass at its free end, under gravity
     9.81 m/s² in −y. With ``rigid_link`` a weightless link of 0.5 m (10E, ρ = 0, 2 elements) joins the pin
