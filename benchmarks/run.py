@@ -1,4 +1,4 @@
-"""P1 performance benchmark (benchmarks/README.md): the flying beam cut into N elements, Δt = 0.01, with every
+"""P1 performance benchmark (docs/benchmarks.md): the flying beam cut into N elements, Δt = 0.01, with every
 reissner scheme (``--schemes``, default all: EC, ED, MP midpoint, TR trapezoidal, NM Newmark, HHT, GA
 generalized-α, GV Gams-type viscosity, EM energy–momentum, ED2) and, in the same invocation, Exudyn and
 OpenSeesPy when they are installed. Up to ``--per-step-max-n`` reissner EC also runs in chunks of one step
