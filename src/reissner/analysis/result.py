@@ -22,13 +22,16 @@ ENERGY_SCALE_TERMS = (
 )
 
 
+_TINY = float(np.finfo(float).tiny)
+
+
 def energy_scale(*magnitudes: float) -> float:
     """The energy scale (J) of relative energy measures — warnings, summaries, sweep metrics: the largest
     of the magnitudes of the energies that flow (kinetic, strain, gravity potential, external work,
     reaction work, dissipation), not |E|, which is ≈ 0 for a body released from rest under gravity (the
     potential is measured from the reference configuration). The smallest positive float when nothing
     moves (every relative measure is then 0/tiny = 0)."""
-    return float(max(max(magnitudes, default=0.0), np.finfo(float).tiny))
+    return float(max(magnitudes + (_TINY,)))
 
 
 __all__ = ["energy_scale", "ENERGY_SCALE_TERMS", "StepRecord", "Result", "Sink", "SCALAR_VARIABLES", "UNITS"]

@@ -38,7 +38,10 @@ class RunProgress:
             disable=not self.enabled,
             transient=False,
         )
-        self._task = self._progress.add_task("run", total=n_steps, t=0.0, t_end=t_end, its=0, energy="–")
+        # until the first step reports: the first chunk of steps compiles the kernels on first use (numba
+        # caches them; ≈ 15 s once after an install, 0.2 s after)
+        starting = "– (compiling the step kernels on first use …)"
+        self._task = self._progress.add_task("run", total=n_steps, t=0.0, t_end=t_end, its=0, energy=starting)
         self._energy = "–"
 
     def __enter__(self) -> RunProgress:

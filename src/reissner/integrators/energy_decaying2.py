@@ -61,7 +61,7 @@ def _stage_mass(beta, hs):  # pragma: no cover
     return 0.5 / d, beta / d, -1.5 / d, (0.5 + beta) / d
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def predict_ed2(m, w, s, c):  # pragma: no cover
     """Constant-velocity predictor q_a = q_n + h_s v_n, q_b = q_n + Δt v_n (constrained dofs at their
     values at t_n + Δt/2 and t_n + Δt); the load scale c[6]; the floor for the largest stage coefficient."""
@@ -87,7 +87,7 @@ def predict_ed2(m, w, s, c):  # pragma: no cover
     c[4] = round_off_floor(m, qn, max(1.5, 0.5 + beta) / ((0.25 + 2.0 * beta) * hs * hs))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def evaluate_ed2(m, w, s, c, need):  # pragma: no cover
     """R_a = M(v_a − v_n)/h_s + F_a − f₁, R_b = M(v_b − v_a)/h_s + F_b − f₂ with the stage velocities in
     closed form (EnergyDecaying2.velocities) and the stage forces of
@@ -199,7 +199,7 @@ def evaluate_ed2(m, w, s, c, need):  # pragma: no cover
     return res, sc
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def finish_ed2(m, w, s, c):  # pragma: no cover
     """q_{n+1} = q_b, v_{n+1} = v_b; reactions ½(R_a + R_b) on the constrained dofs and their work
     R_a·(q_a − q_n) + R_b·(q_b − q_a); the work f₁·(q_a − q_n) + f₂·(q_b − q_a); D_α = α Σ L δSᵀCδS,

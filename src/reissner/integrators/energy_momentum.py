@@ -33,7 +33,7 @@ _GUARD = 0.2
 # constrained ones set by the predictor), INERTIA2 M v_n, INERTIA the inertia term, FINT f_alg, FULL R.
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def predict_em(m, w, s, c):  # pragma: no cover
     """Predictor x = Δt v_n on the free dofs; the constrained dofs' unknowns of (value at t_n + Δt − q_n)
     (Cayley parameters on rotations); M v_n; the floor."""
@@ -51,7 +51,7 @@ def predict_em(m, w, s, c):  # pragma: no cover
     c[4] = round_off_floor(m, qn, 2.0 / (dt * dt))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def evaluate_em(m, w, s, c, need):  # pragma: no cover
     """R and, if need, the tangent (2/Δt²) M + ∂f_alg/∂x; (NaN, 0) for an iterate with an element's
     |cos((Δθ₂ − Δθ₁)/2)| < _GUARD (from the Cayley parameters: (1 + w₁w₂/4)/√((1 + w₁²/4)(1 + w₂²/4)))."""
@@ -104,7 +104,7 @@ def evaluate_em(m, w, s, c, need):  # pragma: no cover
     return residual_norms(m, full, w.rhs, inertia, 1.0, fint, 1.0, load, 1.0, load, 1.0)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def finish_em(m, w, s, c):  # pragma: no cover
     """q_{n+1} = q_n + (2 arctan(w/2) on rotations, Δr on translations), v_{n+1} = 2x/Δt − v_n, the
     reactions (R on the constrained dofs), the work f_ext·x and the reactions' work; no dissipation."""

@@ -40,7 +40,7 @@ __all__ = ["EnergyConserving", "EnergyDecaying", "Midpoint", "Trapezoidal"]
 # dofs, Δv = (Δq/Δt − v_n)/(½ + β), R = M Δv/Δt + f(q_n, q_{n+1}) − f_ext. par = (α, β).
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def predict_two_point(m, w, s, c):  # pragma: no cover
     """Constant-velocity predictor q_n + Δt v_n (constrained dofs at their end values); AUX the balance
     load (the load at t_{n+½}, or the mean of the loads at t_n and t_{n+1}); the floor."""
@@ -92,7 +92,7 @@ def _close(m, w, inv_dt, f):  # pragma: no cover
     return residual_norms(m, full, w.rhs, inertia, inv_dt, f, 1.0, load, 1.0, load, 1.0)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def evaluate_algorithmic(m, w, s, c, need):  # pragma: no cover
     """EC/ED: the algorithmic force f_alg(q_n, q_{n+1}; α), tangent ∂f_alg/∂q_{n+1}."""
     alpha = s.par[0]
@@ -106,7 +106,7 @@ def evaluate_algorithmic(m, w, s, c, need):  # pragma: no cover
     return _close(m, w, inv_dt, fint)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def evaluate_midpoint(m, w, s, c, need):  # pragma: no cover
     """Plain mid-point: f_int(q_m), tangent ½ K(q_m)."""
     qn, q, qm, fint = s.state[QN], w.v[Q], w.v[Q2], w.v[FINT]
@@ -121,14 +121,14 @@ def evaluate_midpoint(m, w, s, c, need):  # pragma: no cover
     return _close(m, w, inv_dt, fint)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def predict_trapezoidal(m, w, s, c):  # pragma: no cover
     """:func:`predict_two_point` and f_int(q_n) into FN."""
     predict_two_point(m, w, s, c)
     internal_force(m, w, s.state[QN], w.v[FN], w.el[STRESS_N])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def evaluate_trapezoidal(m, w, s, c, need):  # pragma: no cover
     """Trapezoidal: ½(f_int(q_n) + f_int(q_{n+1})), tangent ½ K(q_{n+1})."""
     q, fint, fn, fm = w.v[Q], w.v[FINT], w.v[FN], w.v[FINT2]
@@ -143,7 +143,7 @@ def evaluate_trapezoidal(m, w, s, c, need):  # pragma: no cover
     return _close(m, w, inv_dt, fm)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def finish_two_point(m, w, s, c):  # pragma: no cover
     """q_{n+1}, v_{n+1} = v_n + Δv, the reactions (the residual on the constrained dofs), the work of the
     balance load, D_α = α Σ L ΔSᵀCΔS (+ springs), D_β = β Δvᵀ M Δv."""

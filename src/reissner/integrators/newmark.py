@@ -75,7 +75,7 @@ __all__ = ["NewmarkFamily", "Newmark", "HHT", "GeneralizedAlpha"]
 # FINT f_int(q_{n+1}); c[6] the force scale of the step-n terms.
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def predict_newmark(m, w, s, c):  # pragma: no cover
     """Constant-acceleration predictor, the step-n terms and the floor."""
     dt = c[0]
@@ -101,7 +101,7 @@ def predict_newmark(m, w, s, c):  # pragma: no cover
     c[4] = round_off_floor(m, qn, (1.0 - am) / (b * dt * dt))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def evaluate_newmark(m, w, s, c, need):  # pragma: no cover
     """R = (1 − α_m) M a + α_m M a_n + (1 − α_f) f_int(q) + α_f f_int(q_n) − f_ext, a = (q − base)/(βΔt²);
     tangent (1 − α_m)/(βΔt²) M + (1 − α_f) K(q)."""
@@ -128,7 +128,7 @@ def evaluate_newmark(m, w, s, c, need):  # pragma: no cover
     return res, max(sc, c[6])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def finish_newmark(m, w, s, c):  # pragma: no cover
     """v_{n+1} = v_n + Δt[(1 − γ) a_n + γ a_{n+1}]; the end-point reactions R_k = M a_k + f_int(q_k) −
     f_ext(t_k) on the constrained dofs and their trapezoidal work; the work ½(f_ext(t_n) + f_ext(t_{n+1}))·Δq;

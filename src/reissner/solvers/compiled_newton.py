@@ -116,10 +116,23 @@ def newton(evaluate, m, w, s, c):  # pragma: no cover
     # runtime booleans, not literals: a literal True/False argument would compile evaluate once per value
     full = max_it >= 0
     need = full
-    for it in range(max_it + 1):
+    it = 0
+    # evaluate has one call site (it is inlined there): ``redo`` repeats an evaluation whose skipped matrix
+    # was needed after all (same x), ``last`` is the evaluation after a converged correction
+    redo = not full
+    last = not full
+    while True:
         res, scale = evaluate(m, w, s, c, need)
-        if not need and res > max(rtol * scale, floor) and it < max_it and np.isfinite(res):
-            res, scale = evaluate(m, w, s, c, full)  # predicted converged, but not: again, with the matrix
+        if last:
+            w.hist[nh] = res
+            nh += 1
+            status = OK_INCREMENT
+            break
+        if not need and not redo and res > max(rtol * scale, floor) and it < max_it and np.isfinite(res):
+            need = full  # predicted converged, but not: the same evaluation again, with the matrix
+            redo = full
+            continue
+        redo = not full
         w.hist[nh] = res
         nh += 1
         if not np.isfinite(res):
@@ -150,11 +163,9 @@ def newton(evaluate, m, w, s, c):  # pragma: no cover
             status = NOT_FINITE_CORRECTION
             break
         if dxmax <= xtol * ls and res <= max(1e3 * rtol * scale, 1e3 * floor):
-            res, scale = evaluate(m, w, s, c, not full)
-            w.hist[nh] = res
-            nh += 1
-            status = OK_INCREMENT
-            break
+            need = not full
+            last = full
+        it += 1
     return status, iterations, nh, scale
 
 
