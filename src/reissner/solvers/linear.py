@@ -5,7 +5,7 @@ is narrow-banded and a banded LU with partial pivoting (:mod:`reissner.solvers.b
 algorithm compiled with numba, in LAPACK's band layout) is the cheapest exact solver; for other topologies a
 reverse Cuthill–McKee renumbering is tried first and SuperLU is used when the band stays wide. Element
 matrices are scattered straight into the solver's storage with ``np.bincount`` over scatter indices fixed
-at construction. The compiled Newton step of :mod:`reissner.solvers.fused` writes into the same band
+at construction. The compiled Newton of :mod:`reissner.solvers.compiled_newton` writes into the same band
 storage through :attr:`LinearSystem.band_dof`.
 """
 
