@@ -3,7 +3,7 @@
 Storage is LAPACK's ``AB(2kl+ku+1, n)`` column-major band, held as a C-contiguous array ``ab [n, ldab]``
 with ``ldab = 2kl+ku+1``: ``A[i, j]`` sits at ``ab[j, kl+ku+i−j]`` (each matrix column is one contiguous row
 of ``ab``); rows ``0 … kl−1`` take the fill-in of the row interchanges. Why compiled and not
-:func:`scipy.linalg.solve_banded`: the Newton loop of :mod:`reissner.solvers.compiled_newton` runs inside numba, and
+:func:`scipy.linalg.solve_banded`: the Newton loop of :mod:`reissner.solvers.compiled_newton` runs in numba;
 here, measured on the 2-core development machine for a chain of linear elements (kl = ku = 5, warm cache),
 factor and solve take 1.5 µs at n = 30 (``solve_banded`` 25 µs with its wrapper, ``dgbtrf``+``dgbtrs``
 through ``scipy.linalg.lapack`` 9 µs) and 1.7 ms at n = 30 000 (``dgbtrf``+``dgbtrs`` 1.9 ms).
