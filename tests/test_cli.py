@@ -173,3 +173,155 @@ def test_bad_command_lines_exit_2(tmp_path):
 def test_version():
     proc = reissner("--version")
     assert proc.returncode == 0 and proc.stdout.startswith("reissner ")
+
+
+HINGED = """
+name = "hinged arm"
+gravity = [0.0, -9.81]
+
+[sections.light]
+EA = 1.0e6
+GA = 1.0e6
+EI = 10.0
+rhoA = 2.0
+rhoI = 0.5
+
+[sections.heavy]
+EA = 1.0e6
+GA = 1.0e6
+EI = 10.0
+rhoA = 3.0
+rhoI = 0.5
+
+[[members]]
+name = "a"
+start = [0.0, 0.0]
+end = [1.0, 0.0]
+n_elements = 4
+section = "light"
+
+[[members]]
+name = "b"
+start = "a.end"
+start_hinge = true
+end = [2.0, 0.0]
+n_elements = 4
+section = "heavy"
+
+[[supports]]
+node = "a.start"
+kind = "pin"
+
+[[prescribed]]
+node = "a.start"
+dof = "theta"
+value = 0.125
+time_function = { kind = "ramp", t_start = 0.0, t_end = 1.0 }
+
+[[masses]]
+node = "b.end"
+mass = 1.5
+
+[[masses]]
+node = "b.node[2]"
+mass = 0.25
+rotary_inertia = 0.125
+
+[[springs]]
+node = "b.end"
+dof = "theta"
+stiffness = 2.5
+
+[[springs]]
+node = "a.end"
+other = "b.start"
+dof = "theta"
+stiffness = 5.0
+
+[[springs]]
+node = "b.end"
+dof = "y"
+stiffness = 1000.0
+
+[[loads]]
+node = "b.node[2]"
+fx = 1.25
+time_function = { kind = "ramp", t_start = 0.0, t_end = 0.5 }
+
+[[follower_loads]]
+node = "b.end"
+fy = -3.5
+
+[[distributed_loads]]
+member = "a"
+qx = 0.5
+qy = -2.0
+
+[[initial_velocities]]
+node = "b.end"
+vx = 0.5
+vy = -0.25
+
+[[initial_velocities]]
+node = "a.end"
+omega = 0.3
+
+[[initial_velocities]]
+node = "b.start"
+omega = -0.3
+
+[analysis]
+kind = "dynamic"
+dt = 0.01
+t_end = 0.1
+"""
+
+
+def test_check_describes_the_whole_model(tmp_path):
+    """Hinge, point masses beyond it (shifted dof numbering), springs, gravity, every kind of load, initial
+    velocities, supports and prescribed motion each appear with their numbers."""
+    import os
+
+    import reissner.io as rio
+
+    path = tmp_path / "hinged.toml"
+    path.write_text(HINGED)
+    model = rio.load_model(path).model
+    # nodes: a 0..4, the hinge node 5 = b.start, b 5..9
+    assert model.hinges == [(4, 5)] and model.members[1].nodes == (5, 6, 7, 8, 9)
+    assert model.total_mass() == 2.0 * 1.0 + 3.0 * 1.0 + 1.5 + 0.25
+    assert model.point_mass_total() == 1.75 and model.member_mass() == 5.0
+
+    exe = shutil.which("reissner")
+    cmd = [exe] if exe else [sys.executable, "-m", "reissner.cli.main"]
+    env = {**os.environ, "COLUMNS": "250"}
+    proc = subprocess.run([*cmd, "check", str(path)], capture_output=True, text=True, env=env, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    rows = []
+    for line in proc.stdout.splitlines():
+        cells = [c.strip() for c in line.strip().strip("│").split("│")]
+        if len(cells) == 2:
+            rows.append(tuple(cells))
+    expected = [
+        ("total mass", "6.75 kg (members 5 kg, point masses 1.75 kg)"),
+        ("supports", "node 0: x, y"),
+        ("prescribed θ at node 0", "reference + 0.125 rad × ramp(t_start = 0.0, t_end = 1.0, value = 1.0)"),
+        ("hinge", "nodes 4 and 5 (shared x, y; each its own θ)"),
+        ("spring at node 9", "on θ, k = 2.5 N m/rad, to the ground"),
+        ("spring at node 4", "on θ, k = 5 N m/rad, to node 5"),
+        ("spring at node 9", "on y, k = 1000 N/m, to the ground"),
+        ("point mass at node 7", "m = 0.25 kg, J = 0.125 kg m²"),
+        ("point mass at node 9", "m = 1.5 kg, J = 0 kg m²"),
+        ("point masses", "1.75 kg at 2 nodes"),
+        ("gravity", "g = (0, -9.81) m/s²"),
+        ("load at node 7", "F = (1.25, 0) N, M = 0 N m × ramp(t_start = 0.0, t_end = 0.5, value = 1.0)"),
+        ("follower load at node 9", "F₀ = (0, -3.5) N, turning with the section × constant(value = 1.0)"),
+        ("distributed load on a", "q = (0.5, -2) N/m × constant(value = 1.0)"),
+        ("initial velocity at node 4", "v = (0, 0) m/s, ω = 0.3 rad/s"),
+        ("initial velocity at node 5", "v = (0, 0) m/s, ω = -0.3 rad/s"),
+        ("initial velocity at node 9", "v = (0.5, -0.25) m/s, ω = 0 rad/s"),
+    ]
+    for row in expected:
+        assert row in rows, (row, proc.stdout)
+    labels = [label for label, _ in rows]
+    assert "loads" not in labels and "initial velocities" not in labels

@@ -1,5 +1,7 @@
 """Mechanisms: hinges, point masses, gravity, distributed loads, prescribed motion with reactions."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -227,3 +229,20 @@ def test_follower_load_turns_with_the_section_and_its_work_is_accounted():
     qf[m4.node_dofs] = s1.final
     f_int, _ = asm.internal(qf, tangent=False)
     np.testing.assert_allclose(f_int[m4.node_dofs[beam4.end, :2]], turned, rtol=1e-8)
+
+
+def test_conflicting_initial_velocities_at_a_hinge_are_an_error():
+    m, a, b, h = hinged_flying_beam()
+    m.set_initial_velocity(a.end, vx=1.0, vy=0.5, omega=0.2)
+    m.set_initial_velocity(h, vx=1.0, vy=0.5, omega=-0.7)  # same shared x, y; θ is each node's own
+    m.validate()
+    _, v0 = m.initial_state()
+    nd = m.node_dofs
+    assert list(v0[nd[a.end]]) == [1.0, 0.5, 0.2] and list(v0[nd[h]]) == [1.0, 0.5, -0.7]
+    m.set_initial_velocity(h, vx=1.0, vy=-0.5)
+    assert m.initial_velocity_conflicts() == [("y", a.end, 0.5, h, -0.5)]
+    message = f"nodes {a.end} and {h} share their y dof but have vy = 0.5 (node {a.end}) and vy = -0.5"
+    with pytest.raises(ValueError, match=re.escape(message)):
+        m.validate()
+    with pytest.raises(ValueError, match="conflicting initial velocities at a hinge"):
+        reissner.simulate(m, "energy-conserving", dt=0.1, t_end=0.1)

@@ -302,3 +302,78 @@ def test_max_cutbacks_reaches_every_static_solver(monkeypatch):
         mf = rio.parse_model(text, source=example)
         mf.analysis.solve_static(mf.model)
         assert seen[name] == 3, (example, seen)
+
+
+HINGED = """
+[sections.s]
+EA = 1.0e4
+GA = 1.0e4
+EI = 100.0
+rhoA = 1.0
+rhoI = 1.0
+
+[[members]]
+name = "a"
+start = [0.0, 0.0]
+end = [1.0, 0.0]
+n_elements = 2
+section = "s"
+
+[[members]]
+name = "b"
+start = "a.end"
+start_hinge = true
+end = [2.0, 0.0]
+n_elements = 2
+section = "s"
+
+[[initial_velocities]]
+node = "a.end"
+vx = 1.0
+omega = 0.5
+
+[[initial_velocities]]
+node = "b.start"
+vx = 1.0
+omega = -2.0
+
+[analysis]
+dt = 0.1
+t_end = 1.0
+"""
+
+
+def test_hinged_nodes_may_differ_in_omega_only():
+    m = rio.parse_model(HINGED).model
+    a_end, b_start = m.members[0].end, m.members[1].start
+    assert m.hinges == [(a_end, b_start)]
+    _, v0 = m.initial_state()
+    nd = m.node_dofs
+    assert list(v0[nd[a_end]]) == [1.0, 0.0, 0.5] and list(v0[nd[b_start]]) == [1.0, 0.0, -2.0]
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "expected"),
+    [
+        (
+            "vx = 1.0\nomega = -2.0",
+            "vx = 1.5\nomega = -2.0",
+            "initial_velocities[1].vx must be the same at nodes 2 and 3, which are joined by a hinge and "
+            "share their x dof: initial_velocities[0] gives node 2 vx = 1.0 and this entry gives node 3 "
+            "vx = 1.5 (omega may differ)",
+        ),
+        (
+            'node = "a.end"\nvx = 1.0',
+            'node = "all"\nvx = 1.0\nvy = 0.25',
+            "initial_velocities[1].vy must be the same at nodes 2 and 3, which are joined by a hinge and "
+            "share their y dof: initial_velocities[0] gives node 2 vy = 0.25 and this entry gives node 3 "
+            "vy = 0.0 (omega may differ)",
+        ),
+    ],
+)
+def test_conflicting_initial_velocities_at_a_hinge_name_the_key(old, new, expected):
+    assert old in HINGED
+    with pytest.raises(rio.ModelFileError) as info:
+        rio.parse_model(HINGED.replace(old, new, 1), source="hinged.toml")
+    assert [p for p, _ in info.value.issues] == [expected.split(" ", 1)[0]]
+    assert str(info.value) == f"hinged.toml: {expected}"

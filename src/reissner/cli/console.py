@@ -142,8 +142,36 @@ def static_summary(static, model, wall_time: float, out_dir, nodes) -> Table:
     return table
 
 
+def _tf(time_function) -> str:
+    """``kind(parameters)`` of a time function."""
+    d = time_function.to_dict()
+    kind = d.pop("kind")
+    return f"{kind}({', '.join(f'{k} = {v}' for k, v in d.items())})"
+
+
+_DOF = {"x": "x", "y": "y", "theta": "θ"}
+_SPRING_UNIT = {"x": "N/m", "y": "N/m", "theta": "N m/rad"}
+
+
+def _node_ranges(nodes) -> str:
+    """``0..8, 10, 12..13`` for sorted node indices."""
+    runs: list[list[int]] = []
+    for n in sorted(nodes):
+        if runs and n == runs[-1][1] + 1:
+            runs[-1][1] = n
+        else:
+            runs.append([n, n])
+    return ", ".join(f"{a}" if a == b else f"{a}..{b}" for a, b in runs)
+
+
+#: at most this many rows of initial velocities (one per distinct velocity) in ``reissner check``
+MAX_VELOCITY_ROWS = 20
+
+
 def model_summary(model_file) -> Table:
-    """Table for ``reissner check``: nodes, elements, dofs, mass, members, supports, loads, analysis."""
+    """Table for ``reissner check``: nodes, elements, dofs, mass, members, supports, prescribed motion,
+    hinges, springs, point masses, gravity, loads (nodal, follower, distributed), initial velocities and the
+    analysis."""
     model, a = model_file.model, model_file.analysis
     s = model.summary()
     table = Table(title=f"{s['name']}  ({model_file.source})", show_header=False)
@@ -151,7 +179,11 @@ def model_summary(model_file) -> Table:
     table.add_column("value")
     table.add_row("nodes / elements", f"{s['nodes']} / {s['elements']}")
     table.add_row("dofs", f"{s['dofs']} ({s['free_dofs']} free)")
-    table.add_row("total mass", f"{_g(s['total_mass'], 6)} kg")
+    table.add_row(
+        "total mass",
+        f"{_g(s['total_mass'], 6)} kg (members {_g(s['member_mass'], 6)} kg, point masses "
+        f"{_g(s['point_mass'], 6)} kg)",
+    )
     for m in model.members:
         sec = m.section
         table.add_row(
@@ -164,23 +196,62 @@ def model_summary(model_file) -> Table:
         "supports",
         "; ".join(f"node {n}: {', '.join(d)}" for n, d in supports.items()) if supports else "none (free)",
     )
-    if model.loads:
-        for load in model.loads:
-            fx, fy, mz = load.components
-            tf = load.time_function.to_dict()
-            kind = tf.pop("kind")
-            params = ", ".join(f"{k} = {v}" for k, v in tf.items())
-            table.add_row(
-                f"load at node {load.node}",
-                f"F = ({_g(fx)}, {_g(fy)}) N, M = {_g(mz)} N m × {kind}({params})",
-            )
-    else:
-        table.add_row("loads", "none")
-    masses = model.point_masses
-    if np.any(masses):
+    for p in model.prescribed:
+        unit = "rad" if p.dof == "theta" else "m"
         table.add_row(
-            "point masses", f"{_g(masses[0::3].sum())} kg at {np.count_nonzero(masses[0::3])} nodes"
+            f"prescribed {_DOF[p.dof]} at node {p.node}",
+            f"reference + {_g(p.value, 6)} {unit} × {_tf(p.time_function)}",
         )
+    for n1, n2 in model.hinges:
+        table.add_row("hinge", f"nodes {n1} and {n2} (shared x, y; each its own θ)")
+    for sp in model.springs:
+        to = "to the ground" if sp.other is None else f"to node {sp.other}"
+        table.add_row(
+            f"spring at node {sp.node}",
+            f"on {_DOF[sp.dof]}, k = {_g(sp.stiffness, 6)} {_SPRING_UNIT[sp.dof]}, {to}",
+        )
+    pm = model.point_mass_table
+    for n in np.flatnonzero(pm.any(axis=1)):
+        table.add_row(f"point mass at node {n}", f"m = {_g(pm[n, 0], 6)} kg, J = {_g(pm[n, 1], 6)} kg m²")
+    if s["point_mass_nodes"]:
+        k = s["point_mass_nodes"]
+        table.add_row("point masses", f"{_g(s['point_mass'], 6)} kg at {k} node{'s' if k != 1 else ''}")
+    gx, gy = model.gravity
+    table.add_row("gravity", f"g = ({_g(gx, 6)}, {_g(gy, 6)}) m/s²" if gx or gy else "none")
+    for load in model.loads:
+        fx, fy, mz = load.components
+        table.add_row(
+            f"load at node {load.node}",
+            f"F = ({_g(fx, 6)}, {_g(fy, 6)}) N, M = {_g(mz, 6)} N m × {_tf(load.time_function)}",
+        )
+    for load in model.follower_loads:
+        fx, fy = load.components
+        table.add_row(
+            f"follower load at node {load.node}",
+            f"F₀ = ({_g(fx, 6)}, {_g(fy, 6)}) N, turning with the section × {_tf(load.time_function)}",
+        )
+    for load in model.distributed_loads:
+        qx, qy = load.components
+        table.add_row(
+            f"distributed load on {load.member}",
+            f"q = ({_g(qx, 6)}, {_g(qy, 6)}) N/m × {_tf(load.time_function)}",
+        )
+    if not (model.loads or model.follower_loads or model.distributed_loads):
+        table.add_row("loads", "none")
+    groups: dict[tuple[float, float, float], list[int]] = {}
+    for n, v in sorted(model.initial_velocities.items()):
+        groups.setdefault(v, []).append(n)
+    for k, ((vx, vy, w), nodes) in enumerate(groups.items()):
+        if k == MAX_VELOCITY_ROWS:
+            rest = sum(len(ns) for ns in list(groups.values())[k:])
+            table.add_row("initial velocity", f"… and {rest} more nodes with other velocities")
+            break
+        label = f"node {nodes[0]}" if len(nodes) == 1 else f"nodes {_node_ranges(nodes)}"
+        table.add_row(
+            f"initial velocity at {label}", f"v = ({_g(vx, 6)}, {_g(vy, 6)}) m/s, ω = {_g(w, 6)} rad/s"
+        )
+    if not groups:
+        table.add_row("initial velocities", "none (at rest)")
     if a.kind == "dynamic":
         params = ", ".join(f"{k} = {v:g}" for k, v in a.integrator_parameters.items())
         table.add_row(

@@ -573,10 +573,12 @@ class _Builder:
                 raise _BuildError(f"prescribed[{i}]", str(exc)) from None
         fixed = set(m.fixed_dofs.tolist()) | set(m.prescribed_dofs.tolist())
         node_dofs = m.node_dofs
+        given_by: dict[int, int] = {}  # node -> the entry that set its velocity last
         for i, iv in enumerate(spec.initial_velocities):
             node = self.node(iv.node, f"initial_velocities[{i}].node", allow_all=True)
             nodes = range(m.n_nodes) if node == "all" else [node]
             for n in nodes:
+                given_by[n] = i
                 for k, (key, value) in enumerate((("vx", iv.vx), ("vy", iv.vy), ("omega", iv.omega))):
                     if value != 0.0 and node_dofs[n, k] in fixed:
                         raise _BuildError(
@@ -585,6 +587,18 @@ class _Builder:
                             f"or prescribed, got {value}",
                         )
                 m.set_initial_velocity(n, iv.vx, iv.vy, iv.omega)
+        conflicts = m.initial_velocity_conflicts()
+        if conflicts:  # report the first entry, in file order, that leaves hinged nodes disagreeing
+            dof, a, va, b, vb = min(conflicts, key=lambda c: max(given_by[c[1]], given_by[c[3]]))
+            if given_by[a] > given_by[b]:
+                a, va, b, vb = b, vb, a, va
+            i, key = given_by[b], f"v{dof}"
+            raise _BuildError(
+                f"initial_velocities[{i}].{key}",
+                f"must be the same at nodes {a} and {b}, which are joined by a hinge and share their {dof} "
+                f"dof: initial_velocities[{given_by[a]}] gives node {a} {key} = {va} and this entry gives "
+                f"node {b} {key} = {vb} (omega may differ)",
+            )
         try:
             m.validate()
         except ValueError as exc:

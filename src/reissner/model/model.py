@@ -590,7 +590,10 @@ class Model:
 
     def set_gravity(self, gx: float = 0.0, gy: float = -9.81) -> None:
         """Uniform gravitational acceleration (m/s²) acting on members (ρA) and point masses. Its potential
-        is part of the total energy (``energy_gravity``), not of the external work."""
+        is part of the total energy (``energy_gravity``), not of the external work. Its datum is the
+        reference configuration: V_g = −f_g·(q − q_ref) (J), with f_g the consistent nodal gravity forces
+        and q_ref the reference positions (zero rotations), so V_g = 0 in the reference configuration and
+        falls as the mass moves along g."""
         check_finite("gx", gx)
         check_finite("gy", gy)
         self.gravity = (float(gx), float(gy))
@@ -617,6 +620,29 @@ class Model:
         for name, value in (("vx", vx), ("vy", vy), ("omega", omega)):
             check_finite(name, value)
         self._v0[node] = (float(vx), float(vy), float(omega))
+
+    @property
+    def initial_velocities(self) -> dict[int, tuple[float, float, float]]:
+        """Node → (vx, vy, ω) (m/s, rad/s) of the nodes given an initial velocity (the others start at
+        rest)."""
+        return dict(self._v0)
+
+    def initial_velocity_conflicts(self) -> list[tuple[str, int, float, int, float]]:
+        """Hinged nodes given different initial velocities on a dof they share (x or y): one
+        ``(dof, node_a, value_a, node_b, value_b)`` per pair, node_a the first node of the group given a
+        velocity. Hinged nodes may differ in ω (each keeps its own θ)."""
+        if not self._hinges or not self._v0:
+            return []
+        nd = self.node_dofs
+        conflicts = []
+        for k in range(2):
+            first: dict[int, tuple[int, float]] = {}
+            for n in sorted(self._v0):
+                value = self._v0[n][k]
+                a, va = first.setdefault(int(nd[n, k]), (n, value))
+                if a != n and value != va:
+                    conflicts.append((DOF_NAMES[k], a, va, n, value))
+        return conflicts
 
     # ------------------------------------------------------------------ array views
     @property
@@ -679,7 +705,8 @@ class Model:
 
     @property
     def point_masses(self) -> np.ndarray:
-        """(n_dofs,) lumped diagonal mass: m on x and y, rotary inertia on θ."""
+        """(n_dofs,) lumped diagonal mass: m on x and y, rotary inertia on θ, indexed by global dof
+        (``node_dofs``; not 3 per node once a hinge shares dofs). Per node: ``point_mass_table``."""
         diag = np.zeros(self.n_dofs)
         nd = self.node_dofs
         for n, (m, j) in self._point_mass.items():
@@ -719,14 +746,25 @@ class Model:
         if clash:
             raise ValueError(f"dofs {sorted(clash)} are both fixed and prescribed; choose one")
         self.spring_table()  # a spring joining a dof to itself
+        for dof, a, va, b, vb in self.initial_velocity_conflicts():
+            raise ValueError(_velocity_conflict_message(dof, a, va, b, vb))
 
-    def total_mass(self) -> float:
-        """Translational mass (kg): members plus point masses."""
+    def member_mass(self) -> float:
+        """Translational mass of the members (kg): Σ ρA·L over the segments."""
         xy = self.reference_positions
         conn = self.connectivity
         lengths = np.hypot(*(xy[conn[:, 1]] - xy[conn[:, 0]]).T)
         rhoA = np.array([s.rhoA for s in self._sections])
-        return float(lengths @ rhoA + self.point_mass_table[:, 0].sum())
+        return float(lengths @ rhoA)
+
+    def point_mass_total(self) -> float:
+        """Sum of the lumped masses (kg), counted per node (not from the per-dof ``point_masses``, whose
+        numbering is not 3 per node once hinged nodes share their x and y)."""
+        return float(self.point_mass_table[:, 0].sum())
+
+    def total_mass(self) -> float:
+        """Translational mass (kg): members plus point masses."""
+        return self.member_mass() + self.point_mass_total()
 
     def summary(self) -> dict:
         return {
@@ -737,10 +775,23 @@ class Model:
             "free_dofs": self.n_dofs - len(self.fixed_dofs),
             "members": [m.name for m in self.members],
             "total_mass": self.total_mass(),
+            "member_mass": self.member_mass(),
+            "point_mass": self.point_mass_total(),
+            "point_mass_nodes": int(np.count_nonzero(self.point_mass_table.any(axis=1))),
             "supports": {n: [DOF_NAMES[k] for k in sorted(ks)] for n, ks in self._fixed.items()},
             "hinges": len(self._hinges),
             "loads": len(self.loads) + len(self.distributed_loads) + len(self.follower_loads),
             "prescribed": len(self.prescribed),
             "springs": len(self.springs),
             "gravity": self.gravity,
+            "initial_velocities": len(self._v0),
         }
+
+
+def _velocity_conflict_message(dof: str, a: int, va: float, b: int, vb: float) -> str:
+    key = f"v{dof}"
+    return (
+        f"conflicting initial velocities at a hinge: nodes {a} and {b} share their {dof} dof but have "
+        f"{key} = {va} (node {a}) and {key} = {vb} (node {b}); give hinged nodes the same vx and vy "
+        "(omega may differ)"
+    )
