@@ -70,8 +70,9 @@ def featured_model(feature: str) -> reissner.Model:
     else:
         a = m.add_member((0.0, 0.0), (2.0, 0.3), 4, SEC, order=order)
         nodes = [a.start, a.end]
-    for k, n in enumerate(nodes):
-        m.set_initial_velocity(n, vx=0.3 * k, vy=-0.2, omega=0.4)
+    for k, n in enumerate(nodes):  # the hinge's two nodes share x, y (and so their vx, vy)
+        k = 1 if feature == "hinge" and k == 2 else k
+        m.set_initial_velocity(n, vx=0.3 * k, vy=-0.2, omega=0.4 + 0.1 * k)
     tip = nodes[-1]
     if feature == "springs":
         m.add_spring(tip, "y", 500.0)
