@@ -250,8 +250,7 @@ def add_beams(
     product M dv added to inertia; if need, ``kscale · (∂f/∂qb + s ∂f/∂qa) + mass_coeff · M`` added to the
     band storage w.ab; stress, dstrain [ne, 3] the element outputs of
     :func:`~reissner.elements.linear_numba.element_kernel`."""
-    edofs, emass, band_of = m.edofs, m.emass, m.band_of
-    kv = 2 * m.band[0]
+    edofs, emass = m.edofs, m.emass
     ab = w.ab
     xa, xb, fe, Ke = w.r6[0], w.r6[1], w.r6[2], w.Ke
     for e in range(edofs.shape[0]):
@@ -269,14 +268,23 @@ def add_beams(
                     t += emass[e, a, b] * dv[edofs[e, b]]
                 inertia[g] += t
         if need:
-            for b in range(6):
-                col = band_of[edofs[e, b]]
-                if col < 0:
-                    continue
-                for a in range(6):
-                    row = band_of[edofs[e, a]]
-                    if row >= 0:
-                        ab[col, kv + row - col] += kscale * Ke[0, a, b] + mass_coeff * emass[e, a, b]
+            add_element_matrix(m, ab, e, Ke, kscale, mass_coeff)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def add_element_matrix(m, ab, e, Ke, kscale, mass_coeff):  # pragma: no cover
+    """``kscale · Ke[0] + mass_coeff · M_e`` of element e (6 × 6, its dofs m.edofs[e]) into the band storage
+    ab (free dofs only; A[i, j] at ab[j, 2b + i − j])."""
+    edofs, emass, band_of = m.edofs, m.emass, m.band_of
+    kv = 2 * m.band[0]
+    for b in range(6):
+        col = band_of[edofs[e, b]]
+        if col < 0:
+            continue
+        for a in range(6):
+            row = band_of[edofs[e, a]]
+            if row >= 0:
+                ab[col, kv + row - col] += kscale * Ke[0, a, b] + mass_coeff * emass[e, a, b]
 
 
 @njit(cache=True, error_model="numpy", inline="always")

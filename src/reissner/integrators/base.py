@@ -167,6 +167,18 @@ class Integrator(ABC):
             return None
         return CompiledScheme(kernel, tuple(float(p) for p in self.kernel_parameters()), self.load_fractions)
 
+    def compiled_step_or_none(
+        self, assembly: Assembly, state: State, dt: float, newton: NewtonOptions
+    ) -> tuple[State, StepInfo] | None:
+        """:meth:`compiled_step`, or None where it does not apply or where its Newton fails and
+        ``newton.continuation`` lets the vectorised step (with continuation) try again."""
+        try:
+            return self.compiled_step(assembly, state, dt, newton)
+        except NewtonFailure:
+            if not newton.continuation:
+                raise
+            return None
+
     def compiled_step(
         self, assembly: Assembly, state: State, dt: float, newton: NewtonOptions
     ) -> tuple[State, StepInfo] | None:

@@ -35,7 +35,7 @@ from reissner.solvers.compiled_newton import (
 )
 from reissner.solvers.driver import A1, Q1, QN, REACT, V1, VN, CompiledScheme, drive
 from reissner.solvers.linear import LinearSystem
-from reissner.solvers.newton import NewtonFailure, NewtonOptions, newton_solve
+from reissner.solvers.newton import NewtonOptions, newton_solve
 
 __all__ = ["EnergyDecaying2"]
 
@@ -528,12 +528,7 @@ class EnergyDecaying2(Integrator):
     def step(
         self, assembly: Assembly, state: State, dt: float, newton: NewtonOptions
     ) -> tuple[State, StepInfo]:
-        try:
-            fast = self.compiled_step(assembly, state, dt, newton)
-        except NewtonFailure:
-            if not newton.continuation:
-                raise
-            fast = None
+        fast = self.compiled_step_or_none(assembly, state, dt, newton)
         if fast is not None:
             return fast
         system, _ = self.stage_system(assembly)

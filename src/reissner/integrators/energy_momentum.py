@@ -8,7 +8,14 @@ import numpy as np
 from numba import njit
 
 from reissner.assembly.assembler import Assembly
-from reissner.assembly.compiled import begin_matrix, gather_free, mass_times, residual_norms, round_off_floor
+from reissner.assembly.compiled import (
+    add_element_matrix,
+    begin_matrix,
+    gather_free,
+    mass_times,
+    residual_norms,
+    round_off_floor,
+)
 from reissner.elements.energy_momentum import cayley_angle, em_force
 from reissner.elements.energy_momentum_numba import em_element_kernel
 from reissner.integrators.base import Integrator, State, StepInfo
@@ -67,8 +74,7 @@ def evaluate_em(m, w, s, c, need):  # pragma: no cover
         inertia[g] = m.pmass[g] * x[g]
     if need:
         begin_matrix(m, w.ab, c2)
-    edofs, emass, band_of = m.edofs, m.emass, m.band_of
-    kv = 2 * m.band[0]
+    edofs, emass = m.edofs, m.emass
     ab = w.ab
     qe, xe, fe, Ke = w.r6[0], w.r6[1], w.r6[2], w.Ke
     stress = w.el[STRESS]
@@ -89,14 +95,7 @@ def evaluate_em(m, w, s, c, need):  # pragma: no cover
                 t += emass[e, a, b] * xe[0, b]
             inertia[g] += t
         if need:
-            for b in range(6):
-                col = band_of[edofs[e, b]]
-                if col < 0:
-                    continue
-                for a in range(6):
-                    row = band_of[edofs[e, a]]
-                    if row >= 0:
-                        ab[col, kv + row - col] += Ke[0, a, b] + c2 * emass[e, a, b]
+            add_element_matrix(m, ab, e, Ke, 1.0, c2)
     cv = 2.0 / dt
     for g in range(nd):
         inertia[g] = c2 * inertia[g] - cv * mvn[g]

@@ -235,6 +235,13 @@ class NewmarkFamily(Integrator):
             raise ValueError(f"{type(self).__name__}: initial acceleration is not finite (singular mass?)")
         return State(state.t, state.q, state.v, {**state.extra, "a": a})
 
+    def _require_acceleration(self, state: State) -> None:
+        if "a" not in state.extra:
+            raise ValueError(
+                f"{type(self).__name__}.step needs the acceleration State.extra['a']; "
+                "start from integrator.init(assembly, state)"
+            )
+
     def at_jump(self, assembly: Assembly, state: State) -> State:
         """At a load jump ΔF = f_ext(t+) − f_ext(t−) the equilibrium acceleration jumps by M⁻¹ΔF (free
         dofs): without it a_n would carry the load of the step before into the next one, and a pulse would
@@ -255,11 +262,7 @@ class NewmarkFamily(Integrator):
         [n_dofs], element output at q_{n+1}, full residual [n_dofs]) of the latest evaluation; ``fun.fext``
         the load of the balance, ``fun.work_load`` the load whose work is reported, ``fun.q_template``
         q_{n+1} with the constrained dofs set, ``fun.floor`` the residual's round-off level (N)."""
-        if "a" not in state.extra:
-            raise ValueError(
-                f"{type(self).__name__}.step needs the acceleration State.extra['a']; "
-                "start from integrator.init(assembly, state)"
-            )
+        self._require_acceleration(state)
         if getattr(assembly, "has_follower_loads", False):
             raise ValueError(
                 f"{type(self).__name__} does not support configuration-dependent (follower) loads yet; "
@@ -314,15 +317,11 @@ class NewmarkFamily(Integrator):
     def step(
         self, assembly: Assembly, state: State, dt: float, newton: NewtonOptions
     ) -> tuple[State, StepInfo]:
-        fun = self.residual(assembly, state, dt)
-        try:
-            fast = self.compiled_step(assembly, state, dt, newton)
-        except NewtonFailure:
-            if not newton.continuation:
-                raise
-            fast = None
+        self._require_acceleration(state)
+        fast = self.compiled_step_or_none(assembly, state, dt, newton)
         if fast is not None:
             return fast
+        fun = self.residual(assembly, state, dt)
         qn, vn, an = state.q, state.v, state.extra["a"]
         free = assembly.free
 
