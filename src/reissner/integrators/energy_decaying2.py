@@ -528,7 +528,9 @@ class EnergyDecaying2(Integrator):
     def step(
         self, assembly: Assembly, state: State, dt: float, newton: NewtonOptions
     ) -> tuple[State, StepInfo]:
-        fast = self.compiled_step_or_none(assembly, state, dt, newton)
+        # the vectorised step below has no continuation: where the compiled step applies, its failure is
+        # the step's failure (repeating the same Newton solve in numpy would only cost time)
+        fast = self.compiled_step(assembly, state, dt, newton)
         if fast is not None:
             return fast
         system, _ = self.stage_system(assembly)
