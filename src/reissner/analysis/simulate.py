@@ -106,7 +106,7 @@ class _Accounting:
     def sync(self, sums, raw_reactions) -> None:
         """Take the running sums (work, reaction work, D_α, D_β) and the latest step's reactions [n_dofs]
         from the compiled loop."""
-        self.work, self.work_reactions, self.d_alpha, self.d_beta = (float(x) for x in sums)
+        self.work, self.work_reactions, self.d_alpha, self.d_beta = np.asarray(sums, dtype=float).tolist()
         self._raw_reactions = raw_reactions
         self._reactions = None
 
@@ -628,7 +628,7 @@ class _IterationCounter:
         return np.array([self.steps, self.total, self.max, self.last], dtype=np.int64)
 
     def restore(self, counts) -> None:
-        self.steps, self.total, self.max, self.last = (int(c) for c in np.asarray(counts).ravel()[:4])
+        self.steps, self.total, self.max, self.last = np.asarray(counts, dtype=np.int64).ravel()[:4].tolist()
 
 
 def _counters(iterations: _IterationCounter, wall0: float, assembly: Assembly) -> dict:
