@@ -1,4 +1,4 @@
-"""A 1e6-step run of a small model at constant memory (the Robustness issue).
+"""A 1e6-step run of a small model at constant memory (docs/robustness.md).
 
     python benchmarks/long_run.py [--steps 1000000] [--out DIR]
 
