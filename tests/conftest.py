@@ -44,6 +44,31 @@ def assert_step_tangent(fun, system, x: np.ndarray, h: float = 1e-6, rtol: float
     assert np.abs(K - Kfd).max() <= rtol * np.abs(Kfd).max()
 
 
+def pinned_model(rng: np.random.Generator) -> reissner.Model:
+    """Random curved chain pinned at node 0 with a tip mass and gravity: constrained dofs,
+    point masses and a dead load in one model."""
+    m = random_model(rng, n_elements=7)
+    m.fix(0, ("x", "y"))
+    m.add_point_mass(m.n_nodes - 1, mass=0.7, rotary_inertia=0.05)
+    m.set_gravity(0.0, -9.81)
+    m.add_nodal_load(3, fx=2.0, fy=-1.0, moment=0.5)
+    return m
+
+
+def assert_steps_agree(s_fast, i_fast, s_ref, i_ref, names=("work", "work_reactions")) -> None:
+    """Two steps of one scheme (compiled and reference) agree: q to 1e-12 and v to 1e-10 of their largest
+    entry, the resultants and the reactions to 1e-9, the StepInfo scalars ``names`` to 1e-12."""
+    np.testing.assert_allclose(s_fast.q, s_ref.q, rtol=0, atol=1e-12 * np.abs(s_ref.q).max())
+    np.testing.assert_allclose(s_fast.v, s_ref.v, rtol=0, atol=1e-10 * np.abs(s_ref.v).max())
+    np.testing.assert_allclose(i_fast.stress, i_ref.stress, rtol=0, atol=1e-9 * np.abs(i_ref.stress).max())
+    np.testing.assert_allclose(
+        i_fast.reactions, i_ref.reactions, rtol=0, atol=1e-9 * max(1.0, np.abs(i_ref.reactions).max())
+    )
+    for name in names:
+        a, b = getattr(i_fast, name), getattr(i_ref, name)
+        assert abs(a - b) <= 1e-12 * max(1.0, abs(b)), name
+
+
 def paired_steps(integrator, fast, ref, state, dt: float, n_steps: int, newton=None):
     """Step ``integrator`` on two assemblies of one model (e.g. the compiled and the numpy path) from the
     same ``state``; each step asserts the same Newton iteration count and stopping rule and yields

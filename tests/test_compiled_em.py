@@ -11,20 +11,9 @@ from reissner.integrators import EnergyMomentum, State
 from reissner.model.library import flying_beam
 from reissner.model.timefunctions import Sine
 
-from conftest import paired_steps, random_model
+from conftest import assert_steps_agree, paired_steps, pinned_model, random_model
 
 T_PULSE = 2.5
-
-
-def pinned_model(rng):
-    """Random curved chain pinned at node 0 with a tip mass and gravity: constrained dofs,
-    point masses and a dead load in one model."""
-    m = random_model(rng, n_elements=7)
-    m.fix(0, ("x", "y"))
-    m.add_point_mass(m.n_nodes - 1, mass=0.7, rotary_inertia=0.05)
-    m.set_gravity(0.0, -9.81)
-    m.add_nodal_load(3, fx=2.0, fy=-1.0, moment=0.5)
-    return m
 
 
 def driven_model(rng):
@@ -56,19 +45,9 @@ def test_compiled_step_agrees_with_python_step_and_numpy_kernel(rng, which):
     n = 0
     for s_fast, i_fast, s_ref, i_ref in paired_steps(integ, fast, ref, state, 0.05, 6):
         n += 1
-        np.testing.assert_allclose(s_fast.q, s_ref.q, rtol=0, atol=1e-12 * np.abs(s_ref.q).max())
-        np.testing.assert_allclose(s_fast.v, s_ref.v, rtol=0, atol=1e-10 * np.abs(s_ref.v).max())
+        assert_steps_agree(s_fast, i_fast, s_ref, i_ref)
         assert s_fast.t == s_ref.t
-        np.testing.assert_allclose(
-            i_fast.stress, i_ref.stress, rtol=0, atol=1e-9 * np.abs(i_ref.stress).max()
-        )
-        np.testing.assert_allclose(
-            i_fast.reactions, i_ref.reactions, rtol=0, atol=1e-9 * max(1.0, np.abs(i_ref.reactions).max())
-        )
         assert np.all(i_fast.reactions[fast.free] == 0.0)
-        for name in ("work", "work_reactions"):
-            a, b = getattr(i_fast, name), getattr(i_ref, name)
-            assert abs(a - b) <= 1e-12 * max(1.0, abs(b)), name
         assert i_fast.dissipation_alpha == i_fast.dissipation_beta == 0.0
         assert i_fast.newton.scale == pytest.approx(i_ref.newton.scale, rel=1e-12)
         if which == "driven":

@@ -17,7 +17,7 @@ SUFFIXES = (".md", ".py", ".toml")
 #: References to notes that live outside the repository. The pages that replace them are docs/theory.md and
 #: docs/benchmarks.md (lower case, so "THEORY.md" never matches them).
 OUTSIDE = [
-    (re.compile(r"\.\./shared"), "a path into ../shared"),
+    (re.compile(r"\.\./" + "shared"), "a path into the parent folder's notes"),
     (re.compile(r"(?<![\w-])shared/"), "a path into a shared/ folder"),
     (re.compile(r"\b(THEORY|BENCHMARKS|STYLE|DESIGN|EMD)\.md\b"), "a note outside the repository"),
     (re.compile(r"\bTHEORY §"), "a section of a theory note outside the repository"),

@@ -33,6 +33,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from reissner.analysis.result import SCALAR_VARIABLES
+
 DATA = Path(__file__).resolve().parent / "data"
 
 
@@ -52,18 +54,7 @@ CASES = MANIFEST["cases"]
 RTOL = 1e-10
 FLOOR = 1e-15
 ROUNDOFF_FACTOR = 100.0
-ENERGY_SERIES = (
-    "energy_kinetic",
-    "energy_strain",
-    "energy_gravity",
-    "energy_total",
-    "work_external",
-    "work_reactions",
-    "dissipation",
-    "dissipation_alpha",
-    "dissipation_beta",
-    "energy_balance_residual",
-)
+ENERGY_SERIES = tuple(n for n in SCALAR_VARIABLES if n.startswith(("energy_", "work_", "dissipation")))
 ENERGY_SCALE_SERIES = (
     "energy_kinetic",
     "energy_strain",

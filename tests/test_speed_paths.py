@@ -17,7 +17,7 @@ from reissner.solvers.banded import band_index, gbtrf, gbtrs
 from reissner.solvers.compiled_newton import AUX, DV, FINT, FULL, INERTIA, Q2, Q
 from reissner.solvers.driver import QN, VN, drive
 
-from conftest import paired_steps, random_model
+from conftest import assert_steps_agree, paired_steps, pinned_model
 
 
 def band_matrix(rng, n, kl, ku, diag_shift=0.0):
@@ -49,17 +49,6 @@ def test_banded_solve_reports_a_singular_matrix():
         system.solve(data, np.ones(2))
 
 
-def pinned_model(rng):
-    """Random curved chain pinned at node 0 with a tip mass and gravity: constrained dofs,
-    point masses and a dead load in one model."""
-    m = random_model(rng, n_elements=7)
-    m.fix(0, ("x", "y"))
-    m.add_point_mass(m.n_nodes - 1, mass=0.7, rotary_inertia=0.05)
-    m.set_gravity(0.0, -9.81)
-    m.add_nodal_load(3, fx=2.0, fy=-1.0, moment=0.5)
-    return m
-
-
 #: Every scheme with a compiled form, with non-trivial parameters.
 COMPILED_SCHEMES = [
     reissner.EnergyConserving(),
@@ -88,21 +77,12 @@ def test_compiled_step_agrees_with_python_step_and_numpy_kernel(rng, integrator,
     assert integrator.compiled_step(ref, integrator.init(ref, state), 0.05, reissner.NewtonOptions()) is None
     state = integrator.init(ref, state)
     for s_fast, i_fast, s_ref, i_ref in paired_steps(integrator, fast, ref, state, 0.05, 6):
-        scale_q = np.abs(s_ref.q).max()
-        np.testing.assert_allclose(s_fast.q, s_ref.q, rtol=0, atol=1e-12 * scale_q)
-        np.testing.assert_allclose(s_fast.v, s_ref.v, rtol=0, atol=1e-10 * np.abs(s_ref.v).max())
+        assert_steps_agree(
+            s_fast, i_fast, s_ref, i_ref, ("work", "dissipation_alpha", "dissipation_beta", "work_reactions")
+        )
         if "a" in s_ref.extra:
             a_ref = s_ref.extra["a"]
             np.testing.assert_allclose(s_fast.extra["a"], a_ref, rtol=0, atol=1e-8 * np.abs(a_ref).max())
-        np.testing.assert_allclose(
-            i_fast.stress, i_ref.stress, rtol=0, atol=1e-9 * np.abs(i_ref.stress).max()
-        )
-        np.testing.assert_allclose(
-            i_fast.reactions, i_ref.reactions, rtol=0, atol=1e-9 * max(1.0, np.abs(i_ref.reactions).max())
-        )
-        for name in ("work", "dissipation_alpha", "dissipation_beta", "work_reactions"):
-            a, b = getattr(i_fast, name), getattr(i_ref, name)
-            assert abs(a - b) <= 1e-12 * max(1.0, abs(b)), name
 
 
 def test_compiled_step_reports_newton_failure_like_the_python_step():

@@ -59,6 +59,7 @@ import numpy as np
 
 import reissner
 from reissner import load_model, make_integrator, simulate
+from reissner.analysis.result import SCALAR_VARIABLES
 
 HERE = Path(__file__).resolve().parent
 EXAMPLES = HERE.parents[1] / "examples"
@@ -74,23 +75,9 @@ RERECORDED = {
     f"flying_spaghetti/{name}": _PULSE for name in ("trapezoidal", "newmark", "hht", "generalized-alpha")
 }
 
-#: Per-step scalar series of a dynamic run (names of ``reissner.Result`` attributes).
-SERIES = (
-    "energy_kinetic",
-    "energy_strain",
-    "energy_gravity",
-    "energy_total",
-    "work_external",
-    "work_reactions",
-    "dissipation",
-    "dissipation_alpha",
-    "dissipation_beta",
-    "energy_balance_residual",
-    "momentum_x",
-    "momentum_y",
-    "angular_momentum",
-    "newton_iterations",
-)
+#: Per-step scalar series of a dynamic run (names of ``reissner.Result`` attributes; the manifest stores
+#: the names each case was recorded with).
+SERIES = SCALAR_VARIABLES
 
 #: The integrators of ``reissner.INTEGRATORS`` at the recorded commit, in registry order.
 INTEGRATOR_NAMES = (

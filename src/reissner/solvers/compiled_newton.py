@@ -24,11 +24,10 @@ from numba import njit
 from reissner.solvers.banded import gbtrf, gbtrs
 from reissner.solvers.newton import NewtonFailure, NewtonInfo, NewtonOptions, not_converged
 
-__all__ = ["Work", "make_work", "newton", "raise_for_status", "CONTROL", "STATUS_OK"]  # noqa: RUF022
+__all__ = ["Work", "make_work", "newton", "raise_for_status", "CONTROL"]
 
 # Status codes of a compiled Newton solve.
 OK_RESIDUAL, OK_INCREMENT, NOT_FINITE_RESIDUAL, NOT_FINITE_CORRECTION, NOT_CONVERGED, SINGULAR = range(6)
-STATUS_OK = (OK_RESIDUAL, OK_INCREMENT)
 
 #: Entries of the control vector c.
 CONTROL = ("dt", "rtol", "xtol", "length_scale", "floor", "max_iterations", "scheme_0", "scheme_1")
