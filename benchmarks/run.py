@@ -504,6 +504,24 @@ def render(rows, floors, cold, peers, args, total) -> str:
                 f"| {n} | {r['code']} | {r['scheme']} | {1e3 * r['time_per_step']:.4g} | "
                 f"{r['iterations_per_step']:.2f} | {r['peak_rss_mb']:.0f} | {ratio:.2f} | {r['check']} |"
             )
+    head = "Per step against reissner EC (Newton iterations per step in brackets) and EC against Exudyn:"
+    lines += ["", head, ""]
+    lines += ["| scheme | " + " | ".join(f"N = {n}" for n in args.sizes) + " |"]
+    lines += ["|---|" + "---|" * len(args.sizes)]
+    for scheme in [s for s in SCHEMES if s != "EC"] + ["EC/Exudyn"]:
+        cells = []
+        for n in args.sizes:
+            ec = get("reissner", "EC", n)
+            r = get("exudyn", "TR", n) if scheme == "EC/Exudyn" else get("reissner", scheme, n)
+            if not ec or not r or "time_per_step" not in ec or "time_per_step" not in r:
+                cells.append("–")
+            elif scheme == "EC/Exudyn":
+                cells.append(f"{ec['time_per_step'] / r['time_per_step']:.2f}")
+            else:
+                ratio = r["time_per_step"] / ec["time_per_step"]
+                cells.append(f"{ratio:.2f} ({r['iterations_per_step']:.2f})")
+        if any(c != "–" for c in cells):
+            lines += [f"| {scheme} | " + " | ".join(cells) + " |"]
     lines += ["", "reissner EC: time per Newton iteration against the floor measured in the same run", ""]
     lines += ["| N | kernel+tangent (ms) | factor+solve (ms) | floor (ms) | EC ms/iteration | ratio |"]
     lines += ["|---|---|---|---|---|---|"]
