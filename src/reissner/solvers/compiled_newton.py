@@ -137,7 +137,8 @@ def newton(evaluate, m, w, s, c):  # pragma: no cover
         if not np.isfinite(res):
             status = NOT_FINITE_RESIDUAL
             break
-        if res <= max(rtol * scale, floor):
+        # the floor stops Newton only after a correction: a load below it still moves the structure
+        if res <= max(rtol * scale, floor if it > 0 else 0.0):
             status = OK_RESIDUAL
             break
         if it == max_it:

@@ -85,7 +85,9 @@ def newton_solve(
         info.scale = scale
         if not np.isfinite(res):
             raise NewtonFailure(f"residual is not finite (NaN or Inf) at iteration {it}", info)
-        if res <= max(options.rtol * scale, floor):
+        # the floor (round-off of R) stops Newton only after a correction: the linear solve resolves a
+        # load below it, which the residual test alone would take for round-off
+        if res <= max(options.rtol * scale, floor if it > 0 else 0.0):
             info.converged_by = "residual"
             return x, info
         if it == options.max_iterations:
