@@ -1,6 +1,6 @@
 """The compiled ED2 step (kernels of reissner.integrators.energy_decaying2 in the compiled loop, unknowns
 (q_a, q_b) in the stage system) against the Python step with the numpy reference element; the energy
-balance of the compiled loop; chunks of one step; springs refused; models the kernels do not take."""
+balance of the compiled loop; chunks of one step; models the kernels do not take."""
 
 import numpy as np
 import pytest
@@ -126,22 +126,6 @@ def test_compiled_step_reports_newton_failure_like_the_python_step():
         with pytest.raises(reissner.NewtonFailure, match="did not converge in 1 iterations") as err:
             EnergyDecaying2().step(asm, State(0.0, q, v), 0.5, few)
         assert len(err.value.info.residuals) == 2
-
-
-def test_springs_are_refused():
-    model = flying_beam(4)
-    model.add_spring(2, "theta", 10.0)
-    asm = Assembly(model)
-    integ = EnergyDecaying2()
-    q, v = model.initial_state()
-    assert integ.compiled(asm) is None
-    assert integ.compiled_step(asm, State(0.0, q, v), 0.05, reissner.NewtonOptions()) is None
-    for call in (
-        lambda: integ.step(asm, State(0.0, q, v), 0.05, reissner.NewtonOptions()),
-        lambda: reissner.simulate(model, integ, dt=0.05, t_end=0.1),
-    ):
-        with pytest.raises(ValueError, match="energy-decaying-2 is derived for 2-node beam elements only"):
-            call()
 
 
 def test_follower_loads_take_the_python_path_and_its_error():

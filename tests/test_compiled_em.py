@@ -1,6 +1,6 @@
 """The compiled energy–momentum step (kernels of reissner.integrators.energy_momentum in the compiled loop)
 against the Python step with the numpy reference element; E, P and H of the compiled loop; chunks of one
-step; springs refused; the EC restart after a failed compiled Newton solve."""
+step; the EC restart after a failed compiled Newton solve."""
 
 import numpy as np
 import pytest
@@ -94,22 +94,6 @@ def test_python_path_gives_the_same_run():
         state, _ = EnergyMomentum().step(asm, state, 0.1, reissner.NewtonOptions())
     assert r.info["batched_steps"] == 40
     np.testing.assert_allclose(r.q[-1].ravel(), state.q, rtol=0, atol=1e-10 * np.abs(state.q).max())
-
-
-def test_springs_are_refused():
-    model = flying_beam(4)
-    model.add_spring(2, "theta", 10.0)
-    asm = Assembly(model)
-    integ = EnergyMomentum()
-    q, v = model.initial_state()
-    for call in (
-        lambda: integ.compiled(asm),
-        lambda: integ.compiled_step(asm, State(0.0, q, v), 0.05, reissner.NewtonOptions()),
-        lambda: integ.step(asm, State(0.0, q, v), 0.05, reissner.NewtonOptions()),
-        lambda: reissner.simulate(model, integ, dt=0.05, t_end=0.1),
-    ):
-        with pytest.raises(ValueError, match="energy-momentum is derived for 2-node beam elements only"):
-            call()
 
 
 def test_guard_failure_of_the_compiled_solve_restarts_from_ec(caplog):

@@ -47,7 +47,6 @@ REFUSED = {
         (s, f): pat
         for s in ("energy-momentum", "energy-decaying-2")
         for f, pat in (
-            ("springs", "springs"),
             ("follower load", "follower"),
             ("order 2", "order 1"),
             ("order 3", "order 1"),

@@ -190,11 +190,18 @@ def test_spring_errors_are_named():
     assert len(mh.springs) == 0  # the refused spring is not kept
 
 
-@pytest.mark.parametrize("scheme", ["energy-momentum", "energy-decaying-2"])
-def test_schemes_without_spring_support_refuse_clearly(scheme):
+def test_energy_momentum_and_energy_decaying_2_close_their_energy_identities_with_springs():
+    """EM conserves E with every kind of spring; ED2 decays it and its balance (the springs' share of D_α
+    included) closes (tests/test_springs_em_ed2.py has the step-level checks)."""
     m = free_model_with_springs()
-    with pytest.raises(ValueError, match="springs"):
-        reissner.simulate(m, scheme, dt=0.01, t_end=0.02)
+    newton = reissner.NewtonOptions(rtol=1e-12)
+    r = reissner.simulate(m, "energy-momentum", dt=0.01, t_end=1.0, newton=newton)
+    assert np.ptp(r.energy_total) <= 1e-10 * r.energy_total[0]
+    assert np.ptp(r.energy_strain) > 0.1 * r.energy_total[0]
+    r = reissner.simulate(m, reissner.EnergyDecaying2(0.1, 0.05), dt=0.01, t_end=1.0, newton=newton)
+    assert np.all(np.diff(r.energy_total) <= 1e-12 * r.energy_total[0])
+    assert np.abs(r.energy_balance_residual).max() <= 1e-10 * r.energy_scale
+    assert r.dissipation_alpha[-1] > 0
 
 
 def test_springs_from_a_model_file(tmp_path):

@@ -279,14 +279,8 @@ class Assembly:
         return SimpleNamespace(length=length, EA=arr("EA"), GA=arr("GA"), EI=arr("EI"))
 
     def require_linear_elements(self, scheme: str) -> None:
-        """Raise ValueError if the model has higher-order elements or springs (schemes derived for 2-node
-        beam elements only)."""
-        if self.has_springs:
-            raise ValueError(
-                f"{scheme} is derived for 2-node beam elements only and does not take springs yet; model "
-                "the spring as a member, or use a scheme that supports springs (energy-conserving, "
-                "energy-decaying, midpoint, trapezoidal, Newmark/HHT/generalized-alpha)"
-            )
+        """Raise ValueError if the model has higher-order elements (schemes derived for 2-node beam
+        elements only)."""
         if self.has_higher_order:
             orders = sorted({g.order for g in self.groups})
             raise ValueError(

@@ -12,6 +12,8 @@ from reissner.assembly.compiled import compiled_reason, mass_times, round_off_fl
 from reissner.elements.energy_decaying2_numba import ed2_dissipation, ed2_element_kernel
 from reissner.elements.linear import AlgorithmicForce, ElementData, algorithmic_force, element_strains
 from reissner.elements.linear_numba import G0X, G0Y, algorithmic_force_compiled, element_properties
+from reissner.elements.spring import ed2_spring_force, spring_dissipation
+from reissner.elements.spring_numba import add_springs_ed2, ed2_spring_dissipation
 from reissner.integrators.base import Integrator, Parameter, State, StepInfo, check_parameter
 from reissner.solvers.compiled_newton import (
     AUX,
@@ -93,7 +95,8 @@ def evaluate_ed2(m, w, s, c, need):  # pragma: no cover
     closed form (EnergyDecaying2.velocities) and the stage forces of
     :func:`~reissner.elements.energy_decaying2_numba.ed2_element_kernel`; tangent its 12×12 block plus the
     stage mass coefficients times the consistent element mass and, on each free dof's (a, b) pair, the
-    point mass."""
+    point mass; the springs' stage forces and tangent
+    (:func:`~reissner.elements.spring_numba.add_springs_ed2`)."""
     dt, alpha, beta = c[0], s.par[0], s.par[1]
     hs = 0.5 * dt
     st = s.state
@@ -180,6 +183,7 @@ def evaluate_ed2(m, w, s, c, need):  # pragma: no cover
                     else:
                         cm = cba if jc == 0 else cbb
                     ab[col, kv + row - col] += K[0, lr, lc] + cm * emass[e, lr - 6 * jr, lc - 6 * jc]
+    add_springs_ed2(m, ab, rows, kv, qn, qa, qb, alpha, fa_, fb_, need)
     for g in range(qn.shape[0]):
         ina[g] = ina[g] / hs
         inb[g] = inb[g] / hs
@@ -203,7 +207,7 @@ def evaluate_ed2(m, w, s, c, need):  # pragma: no cover
 def finish_ed2(m, w, s, c):  # pragma: no cover
     """q_{n+1} = q_b, v_{n+1} = v_b; reactions ½(R_a + R_b) on the constrained dofs and their work
     R_a·(q_a − q_n) + R_b·(q_b − q_a); the work f₁·(q_a − q_n) + f₂·(q_b − q_a); D_α = α Σ L δSᵀCδS,
-    D_β = β εᵀMε (ε = v_b − 2v_a + v_n); the resultants ½(σ_a + σ_b)."""
+    D_β = β εᵀMε (ε = v_b − 2v_a + v_n), the springs' α Σ k δu² in D_α; the resultants ½(σ_a + σ_b)."""
     alpha, beta = s.par[0], s.par[1]
     st = s.state
     qn, vn, q1, v1, a1, react = st[QN], st[VN], st[Q1], st[V1], st[A1], st[REACT]
@@ -238,7 +242,7 @@ def finish_ed2(m, w, s, c):  # pragma: no cover
             out[e, k] = 0.5 * (sig_a[e, k] + sig_b[e, k])
     s.acc[0] = work_a + work_b
     s.acc[1] = work_ra + work_rb
-    s.acc[2] = alpha * ed2_dissipation(m.props, w.el[DSTRAIN])
+    s.acc[2] = alpha * (ed2_dissipation(m.props, w.el[DSTRAIN]) + ed2_spring_dissipation(m, qn, qa, qb))
     s.acc[3] = beta * d_beta
 
 
@@ -323,7 +327,9 @@ class EnergyDecaying2(Integrator):
 
     so without load the energy never increases. Second order for any α, β ≥ 0; damping ratio
     ``(α+β)Ω³/32``; ``ρ∞ = max(|1−8α|/(1+8α), |1−8β|/(1+8β))``. α = β = 0 is EC over two half-steps.
-    Linear momentum is exact, angular momentum is not (inherited from EC).
+    Linear momentum is exact, angular momentum is not (inherited from EC). Springs take the same stage
+    forces with their second difference δu (:func:`~reissner.elements.spring.ed2_spring_force`); their
+    α δuᵀKδu is part of D_α.
     Cost: one coupled 2n solve per step; in the compiled loop (kernels at the top of this module) 2.0×,
     3.4× and 4.4× an EC step at 10, 100 and 1 000 elements (flying beam, Δt = 0.01).
     """
@@ -363,11 +369,21 @@ class EnergyDecaying2(Integrator):
     # ------------------------------------------------------------------ the coupled 2n system
     def stage_system(self, assembly: Assembly) -> tuple[LinearSystem, np.ndarray]:
         """The :class:`LinearSystem` of the 2n unknowns, interleaved (free dof i → 2i for q_a, 2i + 1 for
-        q_b, which keeps the band narrow), and its element dof table [ne, 12] (a-stage 6, b-stage 6)."""
+        q_b, which keeps the band narrow), and its element dof table [ne, 12] (a-stage 6, b-stage 6). With
+        springs the pattern also holds each spring group's table [ns, 2k] (a-stage k, b-stage k), after the
+        elements' in the flat layout of :meth:`LinearSystem.assemble`."""
         if self._cache is None or self._cache[0] is not assembly:
-            fi = assembly.free_index[assembly.elements.dofs]
-            table = np.concatenate([np.where(fi >= 0, 2 * fi, -1), np.where(fi >= 0, 2 * fi + 1, -1)], axis=1)
-            system = LinearSystem(table, 2 * assembly.free.size, method=assembly.system.method)
+
+            def stages(dofs):
+                fi = assembly.free_index[dofs]
+                return np.concatenate(
+                    [np.where(fi >= 0, 2 * fi, -1), np.where(fi >= 0, 2 * fi + 1, -1)], axis=1
+                )
+
+            table = stages(assembly.elements.dofs)
+            springs = [stages(sp.dofs) for sp in getattr(assembly, "spring_groups", [])]
+            pattern = [table, *springs] if springs else table
+            system = LinearSystem(pattern, 2 * assembly.free.size, method=assembly.system.method)
             self._cache = (assembly, system, table)
             self._mass_cache = None
         return self._cache[1], self._cache[2]
@@ -390,10 +406,9 @@ class EnergyDecaying2(Integrator):
     def compiled(self, assembly: Assembly) -> CompiledScheme | None:
         """The compiled form on ``assembly``: unknowns (q_a, q_b) in the stage system (:meth:`stage_system`),
         or None where the kernels do not take the model (no kernel declared by this class; higher-order
-        elements, follower loads or a sparse system, :func:`~reissner.assembly.compiled.compiled_reason`;
-        springs, which the scheme refuses)."""
+        elements, follower loads or a sparse system, :func:`~reissner.assembly.compiled.compiled_reason`)."""
         kernel = type(self).__dict__.get("kernel")
-        if kernel is None or compiled_reason(assembly) is not None or getattr(assembly, "has_springs", False):
+        if kernel is None or compiled_reason(assembly) is not None:
             return None
         system, _ = self.stage_system(assembly)
         par = tuple(float(p) for p in self.kernel_parameters())
@@ -410,7 +425,7 @@ class EnergyDecaying2(Integrator):
         if self._mass_cache is not None and self._mass_cache[0] is assembly and self._mass_cache[1] == hs:
             return self._mass_cache[2]
         cm = self._stage_coefficients(hs)
-        Me = assembly.element_mass
+        Me = assembly.group_mass[0]
         ne = Me.shape[0]
         K = np.zeros((ne, 12, 12))
         for i in range(2):
@@ -427,9 +442,20 @@ class EnergyDecaying2(Integrator):
             for i in range(2):
                 for j in range(2):
                     K[e, 6 * i + k, 6 * j + k] += cm[i, j] * assembly.point_mass[dof]
-        storage = system.assemble(K)
+        storage = system.assemble(self._flat(assembly, K, None))
         self._mass_cache = (assembly, hs, storage)
         return storage
+
+    @staticmethod
+    def _flat(assembly: Assembly, K: np.ndarray, springs: list | None) -> np.ndarray:
+        """The element matrices [ne, 12, 12] and the springs' [ns, 2k, 2k] (None: zeros) in the flat layout
+        of the stage system (:meth:`stage_system`)."""
+        groups = getattr(assembly, "spring_groups", [])
+        if not groups:
+            return K
+        if springs is None:
+            springs = [np.zeros(4 * sp.stiffness_matrix.size) for sp in groups]
+        return np.concatenate([K.ravel()] + [Ks.ravel() for Ks in springs])
 
     def velocities(self, qn, vn, qa, qb, hs):
         """Stage velocities (v_a, v_b) from the linear kinematic relations (closed form,
@@ -443,15 +469,16 @@ class EnergyDecaying2(Integrator):
         return va, vb
 
     def init(self, assembly: Assembly, state: State) -> State:
-        """Refuses higher-order elements and springs (the scheme is derived for the 2-node element)."""
+        """Refuses higher-order elements (the scheme is derived for the 2-node element)."""
         assembly.require_linear_elements("energy-decaying-2")
         return state
 
     def residual(self, assembly: Assembly, state: State, dt: float):
         """The step's residual ``fun(X, need_matrix) -> (R [2nf], storage, force scale)`` with X the
         interleaved (q_a, q_b) on the free dofs; ``fun.last`` holds (q_a, q_b, v_a, v_b, δS, the two
-        stage stresses [ne, 3], the two full stage residuals [n_dofs]) of the latest evaluation."""
-        if getattr(assembly, "grouped", False):
+        stage stresses [ne, 3], the two full stage residuals [n_dofs]) of the latest evaluation, and
+        ``fun.d_springs`` the springs' Σ k δu² (J; their share of D_α is α times it)."""
+        if getattr(assembly, "has_higher_order", False):
             assembly.require_linear_elements("energy-decaying-2")
         if getattr(assembly, "has_follower_loads", False):
             raise ValueError(
@@ -472,6 +499,7 @@ class EnergyDecaying2(Integrator):
         Sn = _strains(data, qne)
         C = np.column_stack([data.EA, data.GA, data.EI])
         ec = _ShiftedEC(assembly)
+        spring_groups = getattr(assembly, "spring_groups", [])
         con = assembly.constrained
         qa_t, qb_t = qn.copy(), qn.copy()
         if con.size:
@@ -491,8 +519,17 @@ class EnergyDecaying2(Integrator):
             ina = assembly.mass @ (va - vn) / hs
             inb = assembly.mass @ (vb - va) / hs
             Fa, Fb = assembly.scatter(out_a.force), assembly.scatter(out_b.force)
+            spring_K, d_springs = [], 0.0
+            for sp in spring_groups:
+                d = sp.dofs
+                fsa, fsb, Ks, du = ed2_spring_force(sp, qn[d], qa[d], qb[d], alpha, need_matrix)
+                Fa += np.bincount(d.ravel(), weights=fsa.ravel(), minlength=assembly.n_dofs)
+                Fb += np.bincount(d.ravel(), weights=fsb.ravel(), minlength=assembly.n_dofs)
+                spring_K.append(Ks)
+                d_springs += spring_dissipation(sp, du, 1.0)
             full_a, full_b = ina + Fa - f1, inb + Fb - f2
             fun.last = (qa, qb, va, vb, dS, out_a.stress, out_b.stress, full_a, full_b)
+            fun.d_springs = d_springs
             R = np.empty(2 * nf)
             R[0::2] = full_a[free]
             R[1::2] = full_b[free]
@@ -518,7 +555,7 @@ class EnergyDecaying2(Integrator):
             K[:, 0:6, 6:12] = -alpha * tA(LBa, CdSb)
             K[:, 6:12, 0:6] = (Kb1 - out_b.tangent) - 2.0 * alpha * tA(LBb, CdSa)
             K[:, 6:12, 6:12] = out_b.tangent + alpha * tA(LBb, CdSb)
-            A = system.assemble(K)
+            A = system.assemble(self._flat(assembly, K, spring_K))
             A += mass_storage
             return R, A, scale
 
@@ -553,8 +590,9 @@ class EnergyDecaying2(Integrator):
         ra[con], rb[con] = full_a[con], full_b[con]
         f1, f2 = fun.fext
         e = assembly.elements
-        d_alpha = self.alpha * float(
-            np.sum(e.length * (e.EA * dS[:, 0] ** 2 + e.GA * dS[:, 1] ** 2 + e.EI * dS[:, 2] ** 2))
+        d_alpha = self.alpha * (
+            float(np.sum(e.length * (e.EA * dS[:, 0] ** 2 + e.GA * dS[:, 1] ** 2 + e.EI * dS[:, 2] ** 2)))
+            + fun.d_springs
         )
         eps = vb - 2.0 * va + vn
         d_beta = self.beta * float(eps @ (assembly.mass @ eps))

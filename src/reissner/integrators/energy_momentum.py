@@ -18,6 +18,8 @@ from reissner.assembly.compiled import (
 )
 from reissner.elements.energy_momentum import cayley_angle, em_force
 from reissner.elements.energy_momentum_numba import em_element_kernel
+from reissner.elements.spring import em_spring_force
+from reissner.elements.spring_numba import add_springs_em
 from reissner.integrators.base import Integrator, State, StepInfo
 from reissner.integrators.midpoint import EnergyConserving
 from reissner.solvers.compiled_newton import FINT, FULL, INERTIA, INERTIA2, STRESS, STRESS2, Q
@@ -96,6 +98,7 @@ def evaluate_em(m, w, s, c, need):  # pragma: no cover
             inertia[g] += t
         if need:
             add_element_matrix(m, ab, e, Ke, 1.0, c2)
+    add_springs_em(m, ab, qn, x, fint, need)
     cv = 2.0 / dt
     for g in range(nd):
         inertia[g] = c2 * inertia[g] - cv * mvn[g]
@@ -156,8 +159,10 @@ class EnergyMomentum(Integrator):
     with the invariant-based discrete gradient :func:`~reissner.elements.energy_momentum.em_force`. Exactly
     (to the Newton tolerance): ``E_{n+1} − E_n = f_ext·x`` (external moments do work ``M·w``), ``ΔP = Δt ΣF``
     and ``ΔH = Δt (Σ r_m × F + Σ M)``; without load E, P and H are conserved. Second order; no numerical
-    dissipation. Fixed rotations have w = 0, prescribed ones w = 2 tan(Δθ/2). Limits: |Δθ_i| < π per step
-    (always, by the Cayley map) and relative rotation increments |Δθ₂ − Δθ₁| < π per element and step.
+    dissipation. Springs take the force of :func:`~reissner.elements.spring.em_spring_force` (exact
+    energy; a spring between two rotations keeps H). Fixed rotations have w = 0, prescribed ones
+    w = 2 tan(Δθ/2). Limits: |Δθ_i| < π per step (always, by the Cayley map) and relative rotation
+    increments |Δθ₂ − Δθ₁| < π per element and step.
 
     On the compiled model (banded system, linear elements, no follower loads) the step runs in the compiled
     loop (kernels ``predict_em``, ``evaluate_em``, ``finish_em``; :func:`reissner.simulate` in chunks,
@@ -173,14 +178,8 @@ class EnergyMomentum(Integrator):
     def kernel_parameters(self) -> tuple:
         return ()
 
-    def compiled(self, assembly: Assembly):
-        """The compiled form (:meth:`Integrator.compiled`); refuses springs like :meth:`init`."""
-        if getattr(assembly, "has_springs", False):
-            assembly.require_linear_elements("energy-momentum")
-        return super().compiled(assembly)
-
     def init(self, assembly: Assembly, state: State) -> State:
-        """Refuses higher-order elements and springs (the scheme is derived for the 2-node element)."""
+        """Refuses higher-order elements (the scheme is derived for the 2-node element)."""
         assembly.require_linear_elements("energy-momentum")
         return state
 
@@ -189,7 +188,7 @@ class EnergyMomentum(Integrator):
         x = (Δr, w) on the free dofs; ``fun.last`` holds the element output and the full residual
         [n_dofs] of the latest evaluation, ``fun.fext`` the load of the step [n_dofs] and ``fun.x_template``
         the unknowns [n_dofs] with the constrained dofs' values (Δr, or w of a prescribed rotation)."""
-        if getattr(assembly, "grouped", False):
+        if getattr(assembly, "has_higher_order", False):
             assembly.require_linear_elements("energy-momentum")
         if getattr(assembly, "has_follower_loads", False):
             raise ValueError(
@@ -204,6 +203,8 @@ class EnergyMomentum(Integrator):
         c2 = 2.0 / (dt * dt)
         mvn = assembly.mass @ vn
         x_template = np.zeros(assembly.n_dofs)
+        rot_mask = self.rotation_mask(assembly)
+        springs = [(sp, rot_mask[sp.dofs]) for sp in assembly.spring_groups]
         con = assembly.constrained
         if con.size:
             x_template[con] = self.unknowns(
@@ -218,6 +219,11 @@ class EnergyMomentum(Integrator):
                 # an iterate near the invariants' singularity: Newton has left the basin of the solution
                 return np.full(free.size, np.nan), None, 0.0
             f = assembly.scatter(out.force)
+            tangents = [out.tangent]
+            for sp, rot in springs:
+                o = em_spring_force(sp, qn[sp.dofs], x_full[sp.dofs], rot, need_matrix)
+                f += np.bincount(sp.dofs.ravel(), weights=o.force.ravel(), minlength=assembly.n_dofs)
+                tangents.append(o.tangent)
             inertia = c2 * (assembly.mass @ x_full) - (2.0 / dt) * mvn
             full = inertia + f - fext
             fun.last = (out, full)
@@ -225,7 +231,8 @@ class EnergyMomentum(Integrator):
             scale = max(float(np.abs(inertia[free]).max()), float(np.abs(f[free]).max()), fext_norm)
             A = None
             if need_matrix:
-                A = assembly.system.assemble(out.tangent)
+                flat = np.concatenate([K.ravel() for K in tangents]) if springs else out.tangent
+                A = assembly.system.assemble(flat)
                 A += c2 * assembly.mass_storage
             return R, A, scale
 
