@@ -71,8 +71,13 @@ _PULSE = (
     "the load) give the exact impulse: P_x after the pulse is 20 (was 19.59–19.64, off by ≈ ½ΔtF)"
 )
 #: Cases recorded again after an intended change of their results: id -> reason.
+_SPRINGS = (
+    "the energy-momentum and energy-decaying-2 schemes take springs (their own spring forces, "
+    "docs/theory.md §3b, §4b): recorded where the run was refused before"
+)
 RERECORDED = {
-    f"flying_spaghetti/{name}": _PULSE for name in ("trapezoidal", "newmark", "hht", "generalized-alpha")
+    **{f"flying_spaghetti/{name}": _PULSE for name in ("trapezoidal", "newmark", "hht", "generalized-alpha")},
+    **{f"spring_joint_pendulum/{name}": _SPRINGS for name in ("energy-momentum", "energy-decaying-2")},
 }
 
 #: Per-step scalar series of a dynamic run (names of ``reissner.Result`` attributes; the manifest stores
