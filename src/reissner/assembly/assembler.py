@@ -320,9 +320,7 @@ class Assembly:
         factors = np.array([float(tf.limit(t, side)) for tf in self._time_functions])
         return factors @ self._load_table + self.gravity_force
 
-    def follower_force(
-        self, t: float | None, q: np.ndarray, side: int = 0
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def follower_force(self, t: float | None, q: np.ndarray, side: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Follower forces at time t (None: time functions ignored; ``side`` as in :meth:`external_force`)
         in configuration q: (f [n_dofs], ∂F/∂θ [n_follower, 2])."""
         f = np.zeros(self.n_dofs)
@@ -340,8 +338,8 @@ class Assembly:
 
     def add_follower_tangent(self, storage: np.ndarray, dF: np.ndarray, weight: float) -> None:
         """Add −weight·∂F/∂θ to the matrix ``storage`` (the residual carries −f_ext)."""
-        if self._fol_pos.size:
-            storage[self._fol_pos] -= weight * dF[self._fol_which[:, 0], self._fol_which[:, 1]]
+        if self._fol_pos.size:  # subtract.at: several loads on one node share positions
+            np.subtract.at(storage, self._fol_pos, weight * dF[self._fol_which[:, 0], self._fol_which[:, 1]])
 
     def reference_load(self) -> np.ndarray:
         """Sum of all loads with their time functions ignored, plus gravity [n_dofs] (static analysis)."""
