@@ -144,17 +144,6 @@ def test_springs_are_refused():
             call()
 
 
-def test_follower_loads_take_the_python_path_and_its_error():
-    model = flying_beam(4)
-    model.add_follower_load(4, fy=1.0)
-    asm = Assembly(model)
-    integ = EnergyDecaying2()
-    q, v = model.initial_state()
-    assert integ.compiled_step(asm, State(0.0, q, v), 0.05, reissner.NewtonOptions()) is None
-    with pytest.raises(ValueError, match="energy-decaying-2 does not support follower loads"):
-        integ.step(asm, State(0.0, q, v), 0.05, reissner.NewtonOptions())
-
-
 def test_a_subclass_without_its_own_kernel_runs_its_python_step():
     class Slower(EnergyDecaying2):
         pass

@@ -42,13 +42,11 @@ FEATURES = [
 ]
 #: (scheme, feature) pairs a scheme refuses, with a pattern of its message
 REFUSED = {
-    **{(s, "follower load"): "follower" for s in ("newmark", "hht", "generalized-alpha")},
     **{
         (s, f): pat
         for s in ("energy-momentum", "energy-decaying-2")
         for f, pat in (
             ("springs", "springs"),
-            ("follower load", "follower"),
             ("order 2", "order 1"),
             ("order 3", "order 1"),
         )

@@ -13,11 +13,15 @@ dofs, ns springs, nn nodes, nl loads):
   constrained [nc], band [1] the half bandwidth;
 - loads: table [nl, nd] nodal and distributed loads per unit time-function factor, grav [nd] gravity's
   nodal forces (N, N m);
+- follower loads (:meth:`Assembly.follower_force`): fdofs [nfol, 3] the (x, y, θ) dofs of each loaded node,
+  fF0 [nfol, 2] the force at θ = 0 per unit time-function factor (N), ftf [nfol] the column of each load's
+  time function in the factors the driver tabulates (after the nl of the table's loads);
 - node_dofs [nn, 3], q0 [nd] the reference configuration, is_rot [nd] 1 on rotation dofs;
 - floor [4]: (reach₀ (m), floor per reach (N/m), max mass row sum (kg), length scale ℓ (m)) of the
   round-off floor of :meth:`Assembly.update_floor` / :meth:`Assembly.inertia_floor`.
 
-Compiled paths apply to banded systems of linear (order 1) elements, springs and point masses.
+Compiled paths apply to banded systems of linear (order 1) elements, springs, point masses and follower
+loads.
 """
 
 from __future__ import annotations
@@ -30,7 +34,14 @@ from numba import njit
 
 from reissner.elements.linear_numba import element_kernel
 
-__all__ = ["CompiledModel", "compiled_model", "compiled_reason", "measures", "round_off_floor"]
+__all__ = [
+    "CompiledModel",
+    "compiled_model",
+    "compiled_reason",
+    "follower_time_functions",
+    "measures",
+    "round_off_floor",
+]
 
 _EPS8 = 8.0 * np.finfo(float).eps
 
@@ -51,6 +62,9 @@ class CompiledModel(NamedTuple):
     band: np.ndarray
     table: np.ndarray
     grav: np.ndarray
+    fdofs: np.ndarray
+    fF0: np.ndarray
+    ftf: np.ndarray
     node_dofs: np.ndarray
     pm: np.ndarray
     pj: np.ndarray
@@ -65,9 +79,13 @@ def compiled_reason(assembly) -> str | None:
         return "higher-order elements take the vectorised path"
     if assembly.system.method != "banded":
         return f"the {assembly.system.method} linear system takes the vectorised path"
-    if getattr(assembly, "has_follower_loads", False):
-        return "follower loads take the vectorised path"
     return None
+
+
+def follower_time_functions(assembly) -> list:
+    """The time functions whose factors the compiled loop tabulates: the table's loads' (columns 0 … nl − 1)
+    and then the follower loads' (columns ``CompiledModel.ftf``)."""
+    return list(assembly._time_functions) + list(getattr(assembly, "_fol_tf", []))
 
 
 _MODELS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -129,6 +147,9 @@ def _build(assembly) -> CompiledModel:
         band=np.array([sys_.bandwidth], dtype=np.int64),
         table=np.ascontiguousarray(assembly._load_table, dtype=float).reshape(nl, nd),
         grav=np.ascontiguousarray(assembly.gravity_force, dtype=float),
+        fdofs=np.ascontiguousarray(assembly._fol_dofs, dtype=np.int64).reshape(-1, 3),
+        fF0=np.ascontiguousarray(assembly._fol_F0, dtype=float).reshape(-1, 2),
+        ftf=nl + np.arange(len(assembly._fol_tf), dtype=np.int64),
         node_dofs=np.ascontiguousarray(assembly.node_dofs, dtype=np.int64),
         pm=np.ascontiguousarray(pt[:, 0]),
         pj=np.ascontiguousarray(pt[:, 1]),
@@ -387,3 +408,36 @@ def residual_norms(m, full, rhs, a, ca, b, cb, c, cc, d, cd):  # pragma: no cove
             res = np.nan
         sc = max(sc, abs(ca * a[g]), abs(cb * b[g]), abs(cc * c[g]), abs(cd * d[g]))
     return res, sc
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def add_follower(m, ab, kv, rows, cols, qa, qb, wt, cayley, factor, tw, fac, load, need):  # pragma: no cover
+    """The follower loads F_i = fac[i] R(θ_i) F0_i (N) (:meth:`Assembly.follower_force`) at the rotations
+    θ = qa + wt (qb − qa) of their nodes (``cayley``: θ = qa + 2 wt arctan(qb/2), qb the Cayley parameters
+    w = 2 tan(Δθ/2) of the energy–momentum scheme): ``factor · F`` added to load [nd]; if need,
+    ``−tw · ∂F/∂θ · c`` (∂F/∂θ = J F; c = 1, or dΔθ/dw = 1/(1 + w²/4) with cayley) into the band storage
+    ab (A[i, j] at ab[j, kv + i − j]) at the rows ``rows`` [nd] of the force dofs and the columns ``cols``
+    [nd] of the rotation dof (−1: not an unknown). fac [nfol] the time-function factors."""
+    fd, F0 = m.fdofs, m.fF0
+    for i in range(fd.shape[0]):
+        gx, gy, gt = fd[i, 0], fd[i, 1], fd[i, 2]
+        if cayley:
+            th = qa[gt] + 2.0 * wt * np.arctan(0.5 * qb[gt])
+        else:
+            th = qa[gt] + wt * (qb[gt] - qa[gt])
+        co, si = np.cos(th), np.sin(th)
+        fx, fy = fac[i] * F0[i, 0], fac[i] * F0[i, 1]
+        Fx = co * fx - si * fy
+        Fy = si * fx + co * fy
+        load[gx] += factor * Fx
+        load[gy] += factor * Fy
+        if need and tw != 0.0:
+            col = cols[gt]
+            if col < 0:
+                continue
+            t = tw / (1.0 + 0.25 * qb[gt] * qb[gt]) if cayley else tw
+            rx, ry = rows[gx], rows[gy]
+            if rx >= 0:  # ∂F_x/∂θ = −F_y, ∂F_y/∂θ = F_x; the residual carries −F
+                ab[col, kv + rx - col] += t * Fy
+            if ry >= 0:
+                ab[col, kv + ry - col] -= t * Fx

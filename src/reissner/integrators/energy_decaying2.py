@@ -8,7 +8,7 @@ import numpy as np
 from numba import njit
 
 from reissner.assembly.assembler import Assembly
-from reissner.assembly.compiled import compiled_reason, mass_times, round_off_floor
+from reissner.assembly.compiled import add_follower, compiled_reason, mass_times, round_off_floor
 from reissner.elements.energy_decaying2_numba import ed2_dissipation, ed2_element_kernel
 from reissner.elements.linear import AlgorithmicForce, ElementData, algorithmic_force, element_strains
 from reissner.elements.linear_numba import G0X, G0Y, algorithmic_force_compiled, element_properties
@@ -23,6 +23,8 @@ from reissner.solvers.compiled_newton import (
     DV2,
     FINT,
     FINT2,
+    FOL,
+    FOL2,
     FULL,
     FULL2,
     INERTIA,
@@ -50,7 +52,8 @@ __all__ = ["EnergyDecaying2"]
 # Element arrays: STRESS, STRESS_N the stage resultants σ_a, σ_b, DSTRAIN δS, STRESS2 ½(σ_a + σ_b). Scratch:
 # r6[0:3] the element's (q_n, q_a, q_b), r6[3:5] its (f_a, f_b), r6[5:7] the EC kernel's rows, r7[0] the
 # shifted property row, r3[0] the EC strain increments, Ke the b-stage EC tangents, Kb the 12×12 block.
-# c[6] the load scale max(|f₁|, |f₂|) over the free dofs.
+# c[6] the load scale max(|f₁|, |f₂|) over the free dofs. FOL, FOL2 the applied stage loads (f₁, f₂ plus the
+# follower loads, _follower_ed2).
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -59,6 +62,21 @@ def _stage_mass(beta, hs):  # pragma: no cover
     mass (1/s²), row-major (aa, ab, ba, bb)."""
     d = (0.25 + 2.0 * beta) * hs * hs
     return 0.5 / d, beta / d, -1.5 / d, (0.5 + beta) / d
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _follower_ed2(m, w, s, need):  # pragma: no cover
+    """The applied stage loads FOL = f₁ + F(t_n + Δt/4, ½(q_n + q_a)), FOL2 = f₂ + F(t_n + 3Δt/4,
+    ½(q_a + q_b)) (each half-step's follower loads at its mid configuration, as EC's) and, if need, their
+    tangent: −½ ∂F/∂θ into (R_a, q_a), (R_b, q_a) and (R_b, q_b)."""
+    la, lb, qn, qa, qb = w.v[FOL], w.v[FOL2], s.state[QN], w.v[Q], w.v[Q2]
+    for g in range(qn.shape[0]):
+        la[g] = s.loads[0, g]
+        lb[g] = s.loads[1, g]
+    kv, ra, rb = 2 * w.kl[0], s.rows[0], s.rows[1]
+    add_follower(m, w.ab, kv, ra, ra, qn, qa, 0.5, False, 1.0, 0.5, s.fol[0], la, need)
+    add_follower(m, w.ab, kv, rb, rb, qa, qb, 0.5, False, 1.0, 0.5, s.fol[1], lb, need)
+    add_follower(m, w.ab, kv, rb, ra, qa, qb, 0.5, False, 0.0, 0.5, s.fol[1], lb, need)  # tangent only
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -180,11 +198,13 @@ def evaluate_ed2(m, w, s, c, need):  # pragma: no cover
                     else:
                         cm = cba if jc == 0 else cbb
                     ab[col, kv + row - col] += K[0, lr, lc] + cm * emass[e, lr - 6 * jr, lc - 6 * jc]
+    _follower_ed2(m, w, s, need)
+    la, lb = v[FOL], v[FOL2]
     for g in range(qn.shape[0]):
         ina[g] = ina[g] / hs
         inb[g] = inb[g] / hs
-        full_a[g] = ina[g] + fa_[g] - s.loads[0, g]
-        full_b[g] = inb[g] + fb_[g] - s.loads[1, g]
+        full_a[g] = ina[g] + fa_[g] - la[g]
+        full_b[g] = inb[g] + fb_[g] - lb[g]
     res = 0.0
     sc = c[6]
     for i in range(m.free.shape[0]):
@@ -195,7 +215,7 @@ def evaluate_ed2(m, w, s, c, need):  # pragma: no cover
         res = max(res, abs(ra), abs(rb))
         if ra != ra or rb != rb:
             res = np.nan
-        sc = max(sc, abs(ina[g]), abs(inb[g]), abs(fa_[g]), abs(fb_[g]))
+        sc = max(sc, abs(ina[g]), abs(inb[g]), abs(fa_[g]), abs(fb_[g]), abs(la[g]), abs(lb[g]))
     return res, sc
 
 
@@ -212,9 +232,10 @@ def finish_ed2(m, w, s, c):  # pragma: no cover
     eps, meps = v[AUX3], v[AUX4]
     work_a = 0.0
     work_b = 0.0
+    la, lb = v[FOL], v[FOL2]  # the applied stage loads (dead and follower)
     for g in range(qn.shape[0]):
-        work_a += s.loads[0, g] * (qa[g] - qn[g])
-        work_b += s.loads[1, g] * (qb[g] - qa[g])
+        work_a += la[g] * (qa[g] - qn[g])
+        work_b += lb[g] * (qb[g] - qa[g])
         eps[g] = vb[g] - 2.0 * va[g] + vn[g]
     for g in range(qn.shape[0]):
         q1[g] = qb[g]
@@ -317,7 +338,8 @@ class EnergyDecaying2(Integrator):
     ``C[½(S_n + S_a) − α δS]`` and ``C[½(S_a + S_b) + α δS]``, ``δS = S_b − 2S_a + S_n``, and the
     kinematics ``(q_a − q_n)/h_s = ½(v_n + v_a) − β ε``, ``(q_b − q_a)/h_s = ½(v_a + v_b) + β ε``,
     ``ε = v_b − 2v_a + v_n``;
-    loads at ``t_n + Δt/4`` and ``t_n + 3Δt/4``. Exactly (to the Newton tolerance)
+    loads at ``t_n + Δt/4`` and ``t_n + 3Δt/4`` (follower loads there at each half-step's mid configuration
+    ½(q_n + q_a), ½(q_a + q_b)). Exactly (to the Newton tolerance), with f₁, f₂ the applied loads,
 
         E_{n+1} − E_n = f₁·(q_a − q_n) + f₂·(q_b − q_a) − α Σ_e L_e δSᵀ C δS − β εᵀ M ε ,
 
@@ -390,7 +412,7 @@ class EnergyDecaying2(Integrator):
     def compiled(self, assembly: Assembly) -> CompiledScheme | None:
         """The compiled form on ``assembly``: unknowns (q_a, q_b) in the stage system (:meth:`stage_system`),
         or None where the kernels do not take the model (no kernel declared by this class; higher-order
-        elements, follower loads or a sparse system, :func:`~reissner.assembly.compiled.compiled_reason`;
+        elements or a sparse system, :func:`~reissner.assembly.compiled.compiled_reason`;
         springs, which the scheme refuses)."""
         kernel = type(self).__dict__.get("kernel")
         if kernel is None or compiled_reason(assembly) is not None or getattr(assembly, "has_springs", False):
@@ -431,6 +453,18 @@ class EnergyDecaying2(Integrator):
         self._mass_cache = (assembly, hs, storage)
         return storage
 
+    def _add_follower_tangent(self, assembly: Assembly, A: np.ndarray, dPa: np.ndarray, dPb: np.ndarray):
+        """The follower loads' part of the 2n tangent: −½ ∂F_a/∂θ at (R_a, q_a), −½ ∂F_b/∂θ at (R_b, q_a)
+        and (R_b, q_b) (F_a, F_b at the half-steps' mid configurations; dPa, dPb [n_follower, 2])."""
+        system, _ = self.stage_system(assembly)
+        which = assembly._fol_which
+        if not which.size:
+            return
+        fi = assembly.free_index[assembly._fol_dofs]
+        r, c = fi[which[:, 0], which[:, 1]], fi[which[:, 0], 2]
+        for (ir, ic), dP in (((0, 0), dPa), ((1, 0), dPb), ((1, 1), dPb)):
+            np.subtract.at(A, system.positions(2 * r + ir, 2 * c + ic), 0.5 * dP[which[:, 0], which[:, 1]])
+
     def velocities(self, qn, vn, qa, qb, hs):
         """Stage velocities (v_a, v_b) from the linear kinematic relations (closed form,
         docs/theory.md §4b)."""
@@ -453,10 +487,6 @@ class EnergyDecaying2(Integrator):
         stage stresses [ne, 3], the two full stage residuals [n_dofs]) of the latest evaluation."""
         if getattr(assembly, "grouped", False):
             assembly.require_linear_elements("energy-decaying-2")
-        if getattr(assembly, "has_follower_loads", False):
-            raise ValueError(
-                "energy-decaying-2 does not support follower loads yet; use energy-decaying or midpoint"
-            )
         system, _ = self.stage_system(assembly)
         qn, vn = state.q, state.v
         free = assembly.free
@@ -491,8 +521,14 @@ class EnergyDecaying2(Integrator):
             ina = assembly.mass @ (va - vn) / hs
             inb = assembly.mass @ (vb - va) / hs
             Fa, Fb = assembly.scatter(out_a.force), assembly.scatter(out_b.force)
-            full_a, full_b = ina + Fa - f1, inb + Fb - f2
+            g1, g2, dP = f1, f2, None
+            if follower:  # each half-step's follower loads at its mid configuration
+                Pa, dPa = assembly.follower_force(state.t + 0.25 * dt, qn + 0.5 * (qa - qn))
+                Pb, dPb = assembly.follower_force(state.t + 0.75 * dt, qa + 0.5 * (qb - qa))
+                g1, g2, dP = f1 + Pa, f2 + Pb, (dPa, dPb)
+            full_a, full_b = ina + Fa - g1, inb + Fb - g2
             fun.last = (qa, qb, va, vb, dS, out_a.stress, out_b.stress, full_a, full_b)
+            fun.applied = (g1, g2)
             R = np.empty(2 * nf)
             R[0::2] = full_a[free]
             R[1::2] = full_b[free]
@@ -502,6 +538,8 @@ class EnergyDecaying2(Integrator):
                 float(np.abs(Fa[free]).max()),
                 float(np.abs(Fb[free]).max()),
                 fext_norm,
+                float(np.abs(g1[free]).max()),
+                float(np.abs(g2[free]).max()),
             )
             if not need_matrix:
                 return R, None, scale
@@ -520,8 +558,11 @@ class EnergyDecaying2(Integrator):
             K[:, 6:12, 6:12] = out_b.tangent + alpha * tA(LBb, CdSb)
             A = system.assemble(K)
             A += mass_storage
+            if follower:
+                self._add_follower_tangent(assembly, A, *dP)
             return R, A, scale
 
+        follower = getattr(assembly, "has_follower_loads", False)
         fun.fext = (f1, f2)
         return fun
 
@@ -551,7 +592,7 @@ class EnergyDecaying2(Integrator):
         con = assembly.constrained
         ra, rb = np.zeros(assembly.n_dofs), np.zeros(assembly.n_dofs)
         ra[con], rb[con] = full_a[con], full_b[con]
-        f1, f2 = fun.fext
+        f1, f2 = fun.applied
         e = assembly.elements
         d_alpha = self.alpha * float(
             np.sum(e.length * (e.EA * dS[:, 0] ** 2 + e.GA * dS[:, 1] ** 2 + e.EI * dS[:, 2] ** 2))

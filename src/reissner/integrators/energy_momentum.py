@@ -10,6 +10,7 @@ from numba import njit
 from reissner.assembly.assembler import Assembly
 from reissner.assembly.compiled import (
     add_element_matrix,
+    add_follower,
     begin_matrix,
     gather_free,
     mass_times,
@@ -20,7 +21,7 @@ from reissner.elements.energy_momentum import cayley_angle, em_force
 from reissner.elements.energy_momentum_numba import em_element_kernel
 from reissner.integrators.base import Integrator, State, StepInfo
 from reissner.integrators.midpoint import EnergyConserving
-from reissner.solvers.compiled_newton import FINT, FULL, INERTIA, INERTIA2, STRESS, STRESS2, Q
+from reissner.solvers.compiled_newton import FINT, FOL, FULL, INERTIA, INERTIA2, STRESS, STRESS2, Q
 from reissner.solvers.driver import A1, Q1, QN, REACT, V1, VN, drive
 from reissner.solvers.newton import NewtonFailure, NewtonInfo, NewtonOptions, newton_solve
 
@@ -37,7 +38,8 @@ _GUARD = 0.2
 # The step of EnergyMomentum on the compiled model (reissner.solvers.driver): unknowns x = (Δr, w) with
 # w = 2 tan(Δθ/2) on the free dofs (band order), R = (2/Δt²) M x − (2/Δt) M v_n + f_alg(x) − f_ext(t_{n+½}).
 # No parameters; one load time (t_{n+½}: s.loads[0]). Work vectors: Q the unknowns on all dofs (the
-# constrained ones set by the predictor), INERTIA2 M v_n, INERTIA the inertia term, FINT f_alg, FULL R.
+# constrained ones set by the predictor), INERTIA2 M v_n, INERTIA the inertia term, FINT f_alg, FULL R, FOL
+# f_ext: the dead load plus the follower loads at θ_n + Δθ/2 (EnergyMomentum.residual).
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -96,11 +98,16 @@ def evaluate_em(m, w, s, c, need):  # pragma: no cover
             inertia[g] += t
         if need:
             add_element_matrix(m, ab, e, Ke, 1.0, c2)
+    applied = w.v[FOL]
+    for g in range(nd):
+        applied[g] = load[g]
+    bo = m.band_of
+    add_follower(m, ab, 2 * m.band[0], bo, bo, qn, x, 0.5, True, 1.0, 0.5, s.fol[0], applied, need)
     cv = 2.0 / dt
     for g in range(nd):
         inertia[g] = c2 * inertia[g] - cv * mvn[g]
-        full[g] = inertia[g] + fint[g] - load[g]
-    return residual_norms(m, full, w.rhs, inertia, 1.0, fint, 1.0, load, 1.0, load, 1.0)
+        full[g] = inertia[g] + fint[g] - applied[g]
+    return residual_norms(m, full, w.rhs, inertia, 1.0, fint, 1.0, load, 1.0, applied, 1.0)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -111,7 +118,7 @@ def finish_em(m, w, s, c):  # pragma: no cover
     st = s.state
     qn, vn, q1, v1, a1, react = st[QN], st[VN], st[Q1], st[V1], st[A1], st[REACT]
     x, full = w.v[Q], w.v[FULL]
-    load = s.loads[0]
+    load = w.v[FOL]  # the applied load (dead and follower)
     work = 0.0
     for g in range(qn.shape[0]):
         xg = x[g]
@@ -159,7 +166,10 @@ class EnergyMomentum(Integrator):
     dissipation. Fixed rotations have w = 0, prescribed ones w = 2 tan(Δθ/2). Limits: |Δθ_i| < π per step
     (always, by the Cayley map) and relative rotation increments |Δθ₂ − Δθ₁| < π per element and step.
 
-    On the compiled model (banded system, linear elements, no follower loads) the step runs in the compiled
+    Follower loads are evaluated at t_{n+½} in the mid rotation θ_n + Δθ/2 of their node and are part of
+    f_ext: their work F·Δr closes the energy identity; their torque is in ΔH (they are not conservative).
+
+    On the compiled model (banded system, linear elements) the step runs in the compiled
     loop (kernels ``predict_em``, ``evaluate_em``, ``finish_em``; :func:`reissner.simulate` in chunks,
     :meth:`step` one step at a time); the numpy path (:meth:`residual`) is the reference and the EC
     restart of a failed Newton solve.
@@ -186,21 +196,20 @@ class EnergyMomentum(Integrator):
 
     def residual(self, assembly: Assembly, state: State, dt: float):
         """The step's residual ``fun(x, need_matrix) -> (R [nf], matrix storage, force scale)`` with
-        x = (Δr, w) on the free dofs; ``fun.last`` holds the element output and the full residual
-        [n_dofs] of the latest evaluation, ``fun.fext`` the load of the step [n_dofs] and ``fun.x_template``
+        x = (Δr, w) on the free dofs; ``fun.last`` holds the element output, the full residual
+        [n_dofs] and the applied load (dead and follower) [n_dofs] of the latest evaluation, ``fun.fext`` the
+        dead load of the step [n_dofs] and ``fun.x_template``
         the unknowns [n_dofs] with the constrained dofs' values (Δr, or w of a prescribed rotation)."""
         if getattr(assembly, "grouped", False):
             assembly.require_linear_elements("energy-momentum")
-        if getattr(assembly, "has_follower_loads", False):
-            raise ValueError(
-                "energy-momentum does not support follower loads yet; use energy-conserving or midpoint"
-            )
         qn, vn = state.q, state.v
         free = assembly.free
         data = assembly.elements
         qe = assembly.gather(qn)
         fext = assembly.external_force(state.t + 0.5 * dt)
         fext_norm = float(np.abs(fext[free]).max())
+        follower = getattr(assembly, "has_follower_loads", False)
+        rot = self.rotation_mask(assembly)
         c2 = 2.0 / (dt * dt)
         mvn = assembly.mass @ vn
         x_template = np.zeros(assembly.n_dofs)
@@ -219,14 +228,27 @@ class EnergyMomentum(Integrator):
                 return np.full(free.size, np.nan), None, 0.0
             f = assembly.scatter(out.force)
             inertia = c2 * (assembly.mass @ x_full) - (2.0 / dt) * mvn
-            full = inertia + f - fext
-            fun.last = (out, full)
+            f_load = fext
+            if follower:  # at t_{n+½}, in the mid rotation θ_n + Δθ/2 = θ_n + arctan(w/2)
+                dq = np.where(rot, cayley_angle(x_full), x_full)
+                F, dF = assembly.follower_force(state.t + 0.5 * dt, qn + 0.5 * dq, 0)
+                f_load = fext + F
+            full = inertia + f - f_load
+            fun.last = (out, full, f_load)
             R = full[free]
-            scale = max(float(np.abs(inertia[free]).max()), float(np.abs(f[free]).max()), fext_norm)
+            scale = max(
+                float(np.abs(inertia[free]).max()),
+                float(np.abs(f[free]).max()),
+                fext_norm,
+                float(np.abs(f_load[free]).max()),
+            )
             A = None
             if need_matrix:
                 A = assembly.system.assemble(out.tangent)
                 A += c2 * assembly.mass_storage
+                if follower:  # ∂θ_m/∂w = ½ dΔθ/dw = ½/(1 + w²/4)
+                    wf = x_full[assembly._fol_dofs[:, 2]]
+                    assembly.add_follower_tangent(A, dF / (1.0 + 0.25 * wf * wf)[:, None], 0.5)
             return R, A, scale
 
         fun.fext = fext
@@ -281,13 +303,13 @@ class EnergyMomentum(Integrator):
             xf, info = self._restart_from_ec(assembly, state, dt, newton, fun, floor, failed)
         x = fun.x_template.copy()
         x[free] = xf
-        out, full = fun.last
+        out, full, f_load = fun.last
         con = assembly.constrained
         reactions = np.zeros(assembly.n_dofs)
         reactions[con] = full[con]
         return self.update(assembly, state, x, dt), StepInfo(
             newton=info,
-            work=float(fun.fext @ x),
+            work=float(f_load @ x),
             stress=out.stress,
             reactions=reactions,
             work_reactions=float(reactions @ x),

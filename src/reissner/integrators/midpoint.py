@@ -6,6 +6,7 @@ from numba import njit
 
 from reissner.assembly.compiled import (
     add_beams,
+    add_follower,
     add_springs,
     begin_matrix,
     gather_free,
@@ -22,6 +23,7 @@ from reissner.solvers.compiled_newton import (
     FINT,
     FINT2,
     FN,
+    FOL,
     FULL,
     INERTIA,
     Q2,
@@ -37,7 +39,8 @@ __all__ = ["EnergyConserving", "EnergyDecaying", "Midpoint", "Trapezoidal"]
 
 # ------------------------------------------------------------------------------------ compiled kernels
 # The step of TwoPointScheme on the compiled model (reissner.solvers.driver): unknown q_{n+1} on the free
-# dofs, Δv = (Δq/Δt − v_n)/(½ + β), R = M Δv/Δt + f(q_n, q_{n+1}) − f_ext. par = (α, β).
+# dofs, Δv = (Δq/Δt − v_n)/(½ + β), R = M Δv/Δt + f(q_n, q_{n+1}) − f_ext. par = (α, β). f_ext (FOL) is the
+# dead load AUX plus the follower loads at TwoPointScheme.follower_points.
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -84,12 +87,23 @@ def _inertia_begin(m, w, s, c, need):  # pragma: no cover
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _close(m, w, inv_dt, f):  # pragma: no cover
-    """R = M Δv/Δt + f − f_ext into FULL and w.rhs; (‖R‖∞, F)."""
-    full, inertia, load = w.v[FULL], w.v[INERTIA], w.v[AUX]
+def _close(m, w, s, inv_dt, f, need):  # pragma: no cover
+    """f_ext = AUX + the follower loads (one load time: F(q_m) at t_{n+½}; two: ½ F(q_n) at t_n and
+    ½ F(q_{n+1}) at t_{n+1}) into FOL, their tangent into the band (if need); R = M Δv/Δt + f − f_ext into
+    FULL and w.rhs; (‖R‖∞, F)."""
+    full, inertia, load, applied = w.v[FULL], w.v[INERTIA], w.v[AUX], w.v[FOL]
+    qn, q = s.state[QN], w.v[Q]
     for g in range(full.shape[0]):
-        full[g] = inertia[g] * inv_dt + f[g] - load[g]
-    return residual_norms(m, full, w.rhs, inertia, inv_dt, f, 1.0, load, 1.0, load, 1.0)
+        applied[g] = load[g]
+    kv, bo = 2 * m.band[0], m.band_of
+    if s.loads.shape[0] == 1:
+        add_follower(m, w.ab, kv, bo, bo, qn, q, 0.5, False, 1.0, 0.5, s.fol[0], applied, need)
+    else:
+        add_follower(m, w.ab, kv, bo, bo, qn, q, 0.0, False, 0.5, 0.0, s.fol[0], applied, need)
+        add_follower(m, w.ab, kv, bo, bo, qn, q, 1.0, False, 0.5, 0.5, s.fol[1], applied, need)
+    for g in range(full.shape[0]):
+        full[g] = inertia[g] * inv_dt + f[g] - applied[g]
+    return residual_norms(m, full, w.rhs, inertia, inv_dt, f, 1.0, load, 1.0, applied, 1.0)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -103,7 +117,7 @@ def evaluate_algorithmic(m, w, s, c, need):  # pragma: no cover
         m, w, qn, q, alpha, 0.0, 1.0, mc, w.v[DV], fint, w.v[INERTIA], w.el[STRESS], w.el[DSTRAIN], need, on
     )
     add_springs(m, w.ab, qn, q, 0.5 + alpha, 0.5 - alpha, 0.5 + alpha, fint, need)
-    return _close(m, w, inv_dt, fint)
+    return _close(m, w, s, inv_dt, fint, need)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -118,7 +132,7 @@ def evaluate_midpoint(m, w, s, c, need):  # pragma: no cover
         m, w, qm, qm, 0.0, 1.0, 0.5, mc, w.v[DV], fint, w.v[INERTIA], w.el[STRESS], w.el[DSTRAIN], need, on
     )
     add_springs(m, w.ab, qm, qm, 0.5, 0.5, 0.5, fint, need)
-    return _close(m, w, inv_dt, fint)
+    return _close(m, w, s, inv_dt, fint, need)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -140,17 +154,17 @@ def evaluate_trapezoidal(m, w, s, c, need):  # pragma: no cover
     add_springs(m, w.ab, q, q, 0.5, 0.5, 0.5, fint, need)
     for g in range(q.shape[0]):
         fm[g] = 0.5 * (fn[g] + fint[g])
-    return _close(m, w, inv_dt, fm)
+    return _close(m, w, s, inv_dt, fm, need)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def finish_two_point(m, w, s, c):  # pragma: no cover
     """q_{n+1}, v_{n+1} = v_n + Δv, the reactions (the residual on the constrained dofs), the work of the
-    balance load, D_α = α Σ L ΔSᵀCΔS (+ springs), D_β = β Δvᵀ M Δv."""
+    applied load (FOL: dead and follower), D_α = α Σ L ΔSᵀCΔS (+ springs), D_β = β Δvᵀ M Δv."""
     alpha, beta = s.par[0], s.par[1]
     st = s.state
     qn, vn, q1, v1, a1, react = st[QN], st[VN], st[Q1], st[V1], st[A1], st[REACT]
-    q, dv, inertia, full, load = w.v[Q], w.v[DV], w.v[INERTIA], w.v[FULL], w.v[AUX]
+    q, dv, inertia, full, load = w.v[Q], w.v[DV], w.v[INERTIA], w.v[FULL], w.v[FOL]
     work = 0.0
     work_r = 0.0
     d_beta = 0.0

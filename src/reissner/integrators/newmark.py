@@ -13,6 +13,10 @@ The load is the same weighted average as the internal force (equilibrium "at t_{
 force-averaged form); with it Newmark(¼, ½) and generalized-α(ρ∞ = 1) reproduce
 :class:`~reissner.integrators.Trapezoidal` to solver tolerance.
 
+Follower loads enter as the dead loads do, at the end points and in the same weighted average:
+(1 − α_f) F(t_{n+1}, q_{n+1}) + α_f F(t_n, q_n) in the balance, ½(F(t_n, q_n) + F(t_{n+1}, q_{n+1}))·Δq in
+the work (:meth:`NewmarkFamily.residual`).
+
 The accelerations a_n [n_dofs] (m/s², rad/s²) are part of the state: ``State.extra["a"]``.
 :meth:`NewmarkFamily.init` computes a_0 from ``M a_0 = f_ext(t_0) − f_int(q_0)`` on the free dofs (zero
 on fixed dofs, the prescribed history's second derivative on prescribed ones), so the mass must be
@@ -37,6 +41,7 @@ from numba import njit
 from reissner.assembly.assembler import Assembly
 from reissner.assembly.compiled import (
     add_beams,
+    add_follower,
     add_springs,
     begin_matrix,
     gather_free,
@@ -48,10 +53,13 @@ from reissner.assembly.compiled import (
 from reissner.integrators.base import Integrator, Parameter, State, StepInfo, check_parameter
 from reissner.solvers.compiled_newton import (
     AUX,
+    AUX2,
+    AUX3,
     DSTRAIN,
     DV,
     FINT,
     FN,
+    FOL,
     FULL,
     FULL2,
     INERTIA,
@@ -72,7 +80,8 @@ __all__ = ["NewmarkFamily", "Newmark", "HHT", "GeneralizedAlpha"]
 # The step of NewmarkFamily on the compiled model (reissner.solvers.driver). par = (β, γ, α_m, α_f); loads
 # at t_n and t_{n+1}. Work vectors: AUX the base q_n + Δt v_n + (½ − β)Δt² a_n, FN f_int(q_n), INERTIA2
 # M a_n, FULL2 the weighted load (1 − α_f) f_ext(t_{n+1}) + α_f f_ext(t_n), DV a_{n+1}, INERTIA M a_{n+1},
-# FINT f_int(q_{n+1}); c[6] the force scale of the step-n terms.
+# FINT f_int(q_{n+1}); AUX2 the follower loads F(t_n, q_n), AUX3 F(t_{n+1}, q_{n+1}), FOL the applied load
+# FULL2 + (1 − α_f) AUX3 (FULL2 holds α_f AUX2); c[6] the force scale of the step-n terms.
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -82,10 +91,15 @@ def predict_newmark(m, w, s, c):  # pragma: no cover
     b, am, af = s.par[0], s.par[2], s.par[3]
     qn, vn, an = s.state[QN], s.state[VN], s.state[AN]
     q, base, fext, fn, man = w.v[Q], w.v[AUX], w.v[FULL2], w.v[FN], w.v[INERTIA2]
+    fol_n = w.v[AUX2]
     for g in range(qn.shape[0]):
         q[g] = qn[g] + dt * vn[g] + 0.5 * dt * dt * an[g]
         base[g] = qn[g] + dt * vn[g] + (0.5 - b) * dt * dt * an[g]
-        fext[g] = (1.0 - af) * s.loads[1, g] + af * s.loads[0, g]
+        fol_n[g] = 0.0
+    no = qn.shape[0] < 0  # a runtime False (no tangent of the step-n follower loads)
+    add_follower(m, w.ab, 0, m.band_of, m.band_of, qn, qn, 0.0, False, 1.0, 0.0, s.fol[0], fol_n, no)
+    for g in range(qn.shape[0]):
+        fext[g] = (1.0 - af) * s.loads[1, g] + af * (s.loads[0, g] + fol_n[g])
     for j in range(m.constrained.shape[0]):
         q[m.constrained[j]] = s.cvals[1, j]
     for i in range(m.free.shape[0]):
@@ -103,8 +117,8 @@ def predict_newmark(m, w, s, c):  # pragma: no cover
 
 @njit(cache=True, error_model="numpy", inline="always")
 def evaluate_newmark(m, w, s, c, need):  # pragma: no cover
-    """R = (1 − α_m) M a + α_m M a_n + (1 − α_f) f_int(q) + α_f f_int(q_n) − f_ext, a = (q − base)/(βΔt²);
-    tangent (1 − α_m)/(βΔt²) M + (1 − α_f) K(q)."""
+    """R = (1 − α_m) M a + α_m M a_n + (1 − α_f) f_int(q) + α_f f_int(q_n) − f_ext, a = (q − base)/(βΔt²),
+    f_ext = FULL2 + (1 − α_f) F(t_{n+1}, q); tangent (1 − α_m)/(βΔt²) M + (1 − α_f) (K(q) − ∂F/∂q)."""
     dt = c[0]
     b, am, af = s.par[0], s.par[2], s.par[3]
     q, base, a, fint, inertia = w.v[Q], w.v[AUX], w.v[DV], w.v[FINT], w.v[INERTIA]
@@ -122,33 +136,40 @@ def evaluate_newmark(m, w, s, c, need):  # pragma: no cover
     on = need or not need  # a runtime True: a literal would compile add_beams once more
     add_beams(m, w, q, q, 0.0, 1.0, kf, mc, a, fint, inertia, w.el[STRESS], w.el[DSTRAIN], need, on)
     add_springs(m, w.ab, q, q, 0.5, 0.5, kf, fint, need)
+    fol1, applied = w.v[AUX3], w.v[FOL]
     for g in range(q.shape[0]):
-        full[g] = (1.0 - am) * inertia[g] + am * man[g] + kf * fint[g] + af * fn[g] - fext[g]
-    res, sc = residual_norms(m, full, w.rhs, inertia, 1.0 - am, fint, kf, fint, kf, fint, kf)
+        fol1[g] = 0.0
+    bo = m.band_of
+    add_follower(m, w.ab, 2 * m.band[0], bo, bo, q, q, 1.0, False, 1.0, kf, s.fol[1], fol1, need)
+    for g in range(q.shape[0]):
+        applied[g] = fext[g] + kf * fol1[g]
+        full[g] = (1.0 - am) * inertia[g] + am * man[g] + kf * fint[g] + af * fn[g] - applied[g]
+    res, sc = residual_norms(m, full, w.rhs, inertia, 1.0 - am, fint, kf, applied, 1.0, fint, kf)
     return res, max(sc, c[6])
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def finish_newmark(m, w, s, c):  # pragma: no cover
     """v_{n+1} = v_n + Δt[(1 − γ) a_n + γ a_{n+1}]; the end-point reactions R_k = M a_k + f_int(q_k) −
-    f_ext(t_k) on the constrained dofs and their trapezoidal work; the work ½(f_ext(t_n) + f_ext(t_{n+1}))·Δq;
-    the resultants (1 − α_f) N(q_{n+1}) + α_f N(q_n)."""
+    f_ext(t_k) (follower loads at q_k included) on the constrained dofs and their trapezoidal work; the
+    work ½(f_ext(t_n) + f_ext(t_{n+1}))·Δq; the resultants (1 − α_f) N(q_{n+1}) + α_f N(q_n)."""
     dt, gam, af = c[0], s.par[1], s.par[3]
     st = s.state
     qn, vn, an, q1, v1, a1, react = st[QN], st[VN], st[AN], st[Q1], st[V1], st[A1], st[REACT]
     q, a, fint, inertia, fn, man = w.v[Q], w.v[DV], w.v[FINT], w.v[INERTIA], w.v[FN], w.v[INERTIA2]
+    fol_n, fol1 = w.v[AUX2], w.v[AUX3]
     work = 0.0
     for g in range(qn.shape[0]):
         q1[g] = q[g]
         a1[g] = a[g]
         v1[g] = vn[g] + dt * ((1.0 - gam) * an[g] + gam * a[g])
         react[g] = 0.0
-        work += 0.5 * (s.loads[0, g] + s.loads[1, g]) * (q[g] - qn[g])
+        work += 0.5 * (s.loads[0, g] + fol_n[g] + s.loads[1, g] + fol1[g]) * (q[g] - qn[g])
     work_r = 0.0
     for j in range(m.constrained.shape[0]):
         g = m.constrained[j]
-        r_new = inertia[g] + fint[g] - s.loads[1, g]
-        r_old = man[g] + fn[g] - s.loads[0, g]
+        r_new = inertia[g] + fint[g] - s.loads[1, g] - fol1[g]
+        r_old = man[g] + fn[g] - s.loads[0, g] - fol_n[g]
         react[g] = r_new
         work_r += 0.5 * (r_old + r_new) * (q[g] - qn[g])
     stress, stress_n, out = w.el[STRESS], w.el[STRESS_N], w.el[STRESS2]
@@ -207,8 +228,9 @@ class NewmarkFamily(Integrator):
 
     # ------------------------------------------------------------------------------------------ state
     def init(self, assembly: Assembly, state: State) -> State:
-        """Add the initial acceleration ``extra["a"]`` [n_dofs] from ``M a_0 = f_ext(t_0) − f_int(q_0)`` on
-        the free dofs, unless the state already carries one (a restart, or a chosen a_0)."""
+        """Add the initial acceleration ``extra["a"]`` [n_dofs] from ``M a_0 = f_ext(t_0) − f_int(q_0)``
+        (follower loads at q_0 included) on the free dofs, unless the state already carries one (a restart,
+        or a chosen a_0)."""
         if "a" in state.extra:
             return state
         free = assembly.free
@@ -228,7 +250,10 @@ class NewmarkFamily(Integrator):
             qc = [assembly.constrained_values(state.t + k * h) for k in (-1, 0, 1)]
             a[c] = (qc[0] - 2.0 * qc[1] + qc[2]) / (h * h)
         f_int, _ = assembly.internal(state.q, tangent=False)
-        rhs = (assembly.external_force(state.t, +1) - f_int - assembly.mass @ a)[free]
+        f_ext = assembly.external_force(state.t, +1)
+        if getattr(assembly, "has_follower_loads", False):
+            f_ext = f_ext + assembly.follower_force(state.t, state.q, +1)[0]
+        rhs = (f_ext - f_int - assembly.mass @ a)[free]
         storage = assembly.system.assemble(assembly.element_mass, assembly.point_mass[free])
         a[free] = assembly.system.solve(storage, rhs)
         if not np.all(np.isfinite(a)):
@@ -247,6 +272,11 @@ class NewmarkFamily(Integrator):
         dofs): without it a_n would carry the load of the step before into the next one, and a pulse would
         deliver the impulse ±(1 − γ)Δt ΔF wrong (0.4 N s of 20 on the flying beam at Δt = 0.1)."""
         jump = assembly.external_force(state.t, +1) - assembly.external_force(state.t, -1)
+        if getattr(assembly, "has_follower_loads", False):  # at q_n: the configuration does not jump
+            jump = jump + (
+                assembly.follower_force(state.t, state.q, +1)[0]
+                - assembly.follower_force(state.t, state.q, -1)[0]
+            )
         free = assembly.free
         if not np.any(jump[free]):
             return state
@@ -259,21 +289,20 @@ class NewmarkFamily(Integrator):
     def residual(self, assembly: Assembly, state: State, dt: float):
         """The step's residual on the free dofs as ``fun(x, need_matrix) -> (R, matrix storage, F)`` with
         x = q_{n+1}[free] (the interface of :meth:`TwoPointScheme.residual`). ``fun.last`` holds (a_{n+1}
-        [n_dofs], element output at q_{n+1}, full residual [n_dofs]) of the latest evaluation; ``fun.fext``
-        the load of the balance, ``fun.work_load`` the load whose work is reported, ``fun.q_template``
+        [n_dofs], element output at q_{n+1}, full residual [n_dofs], f_int(q_{n+1}), the follower loads
+        F(t_{n+1}, q_{n+1}) [n_dofs]) of the latest evaluation; ``fun.fext`` the step-n and dead part of the
+        balance load (the follower loads at q_{n+1} are added per evaluation), ``fun.q_template``
         q_{n+1} with the constrained dofs set, ``fun.floor`` the residual's round-off level (N)."""
         self._require_acceleration(state)
-        if getattr(assembly, "has_follower_loads", False):
-            raise ValueError(
-                f"{type(self).__name__} does not support configuration-dependent (follower) loads yet; "
-                "use a mid-point scheme (energy-conserving, energy-decaying, midpoint, trapezoidal)"
-            )
         qn, vn, an = state.q, state.v, state.extra["a"]
         free = assembly.free
         b, am, af = self.beta, self.alpha_m, self.alpha_f
         fn, out_n = assembly.internal(qn, tangent=False)
         # the end points' loads from inside the step (TimeFunction.limit)
         f0, f1 = assembly.external_force(state.t, +1), assembly.external_force(state.t + dt, -1)
+        follower = getattr(assembly, "has_follower_loads", False)
+        if follower:  # the step-n end's follower loads, at q_n (those at q_{n+1} are added in fun)
+            f0 = f0 + assembly.follower_force(state.t, qn, +1)[0]
         fext = (1.0 - af) * f1 + af * f0
         base = qn + dt * vn + (0.5 - b) * dt * dt * an  # q_{n+1} = base + β Δt² a_{n+1}
         ca = 1.0 / (b * dt * dt)
@@ -294,20 +323,32 @@ class NewmarkFamily(Integrator):
             a = (q - base) * ca
             inertia_a = (1.0 - am) * (assembly.mass @ a)
             f, out = assembly.internal(q, need_matrix)
-            full = inertia_a + inertia_n + (1.0 - af) * f + af * fn - fext
-            fun.last = (a, out, full, f)
+            F1, dF, f_load = no_follower, None, fext
+            if follower:
+                F1, dF = assembly.follower_force(state.t + dt, q, -1)
+                f_load = fext + (1.0 - af) * F1
+            full = inertia_a + inertia_n + (1.0 - af) * f + af * fn - f_load
+            fun.last = (a, out, full, f, F1)
             scale = max(
-                float(np.abs(inertia_a[free]).max()), float(np.abs((1.0 - af) * f[free]).max()), scale_n
+                float(np.abs(inertia_a[free]).max()),
+                float(np.abs((1.0 - af) * f[free]).max()),
+                scale_n,
+                float(np.abs(f_load[free]).max()),
             )
             A = None
             if need_matrix:
                 A = assembly.system.assemble((1.0 - af) * out.tangent)
                 A += mass_coeff * assembly.mass_storage
+                if follower:
+                    assembly.add_follower_tangent(A, dF, 1.0 - af)
             return full[free], A, scale
 
+        no_follower = np.zeros(assembly.n_dofs)
+
         fun.fext = fext
-        fun.ends = (fn, f0, f1)  # f_int(q_n), f_ext(t_n), f_ext(t_{n+1}): the end-point reactions
-        fun.work_load = 0.5 * (f0 + f1)
+        # f_int(q_n), f_ext(t_n) (follower loads at q_n included), the dead f_ext(t_{n+1}): the end-point
+        # reactions and the work
+        fun.ends = (fn, f0, f1)
         fun.q_template = q_template
         fun.out_n = out_n
         # a_{n+1} comes from q_{n+1} − base: the round-off of q enters R amplified by (1 − α_m)/(βΔt²)
@@ -355,7 +396,7 @@ class NewmarkFamily(Integrator):
         fun(x, False)
         q = fun.q_template.copy()
         q[assembly.free] = x
-        a, out, full, f = fun.last
+        a, out, full, f, F1 = fun.last
         qn, vn, an = state.q, state.v, state.extra["a"]
         v = vn + dt * ((1.0 - self.gamma) * an + self.gamma * a)
         # Reactions at the end points, R_k = M a_k + f_int(q_k) − f_ext(t_k) on the constrained dofs, and
@@ -364,6 +405,7 @@ class NewmarkFamily(Integrator):
         # the step solves for is no end-point force, and R_{n+1}·Δq alone is first order).
         c = assembly.constrained
         fn, f0, f1 = fun.ends
+        f1 = f1 + F1  # the load at t_{n+1}, follower loads at q_{n+1} included
         reactions = np.zeros_like(q)
         work_r = 0.0
         if c.size:
@@ -374,7 +416,7 @@ class NewmarkFamily(Integrator):
         af = self.alpha_f
         step_info = StepInfo(
             newton=info,
-            work=float(fun.work_load @ (q - qn)),
+            work=float(0.5 * (f0 + f1) @ (q - qn)),
             stress=(1.0 - af) * out.stress + af * fun.out_n.stress,
             reactions=reactions,
             work_reactions=work_r,

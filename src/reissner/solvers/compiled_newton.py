@@ -36,8 +36,10 @@ CONTROL = ("dt", "rtol", "xtol", "length_scale", "floor", "max_iterations", "sch
 #: Rows of ``Work.v`` (vectors over the dofs) and of ``Work.el`` (element arrays), named for their usual
 #: contents; a scheme documents what it keeps where. Why packed: every array of a struct argument costs
 #: compile time in every kernel that takes the struct (≈ 10 ms per array and function, measured).
+#: FOL, FOL2 the load applied in the latest evaluation (dead loads plus the follower loads there).
 Q, Q2, DV, DV2, FINT, FINT2, INERTIA, INERTIA2, FULL, FULL2, FN, AUX, AUX2, AUX3, AUX4, AUX5 = range(16)
-N_VECTORS = 16
+FOL, FOL2 = 16, 17
+N_VECTORS = 18
 STRESS, STRESS2, STRESS_N, DSTRAIN, DSTRAIN2 = range(5)
 N_ELEMENT_ARRAYS = 5
 
@@ -46,7 +48,7 @@ class Work(NamedTuple):
     """Work arrays of one run, reused by every step (nx unknowns, nd dofs, ne elements, b half bandwidth).
 
     x, rhs [nx] the unknowns and the residual (band order); ab [nx, 3b+1] the Newton matrix; ipiv [nx];
-    hist [max_iterations + 2] residual norms; kl [1] the half bandwidth of x's system; v [16, nd] vectors
+    hist [max_iterations + 2] residual norms; kl [1] the half bandwidth of x's system; v [18, nd] vectors
     (rows :data:`Q` …); el [5, ne, 3] element arrays (rows :data:`STRESS` …); r6 [8, 1, 6], r7 [2, 1, 7],
     r3 [2, 1, 3] element rows; Ke [2, 6, 6], Kb [1, 12, 12] element matrices (scratch)."""
 

@@ -29,7 +29,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from reissner.assembly.compiled import CompiledModel, measures
+from reissner.assembly.compiled import CompiledModel, follower_time_functions, measures
 from reissner.model.timefunctions import Constant, Hat, PiecewiseLinear, Ramp, RectangularPulse
 from reissner.solvers.compiled_newton import OK_INCREMENT, OK_RESIDUAL, make_work, newton
 from reissner.solvers.newton import NewtonOptions
@@ -50,14 +50,16 @@ class StepData(NamedTuple):
     state [7, nd]: rows :data:`QN`, :data:`VN`, :data:`AN` the state at t_n (AN: the accelerations of
     schemes that carry them, else unused), :data:`Q1`, :data:`V1`, :data:`A1` the new state, :data:`REACT`
     the constraint forces (zero on free dofs) (N, N m); loads [nf, nd] the external force (gravity
-    included) at the scheme's load times (N, N m); cvals [2, nc] the constrained dofs' values at
-    t_n + Δt/2 and t_n + Δt; par the scheme's parameters; acc [4] the step's work, reaction work, D_α,
-    D_β (J); rows [k, nd] int64 the row of each free dof's unknown(s) in x (−1 constrained): row 0 the
-    band row of the assembly's system, further rows those of a scheme with more unknowns per dof
-    (:attr:`CompiledScheme.rows`)."""
+    included) at the scheme's load times (N, N m); fol [nf, nfol] the follower loads' time-function
+    factors at those times (:func:`~reissner.assembly.compiled.add_follower`); cvals [2, nc] the
+    constrained dofs' values at t_n + Δt/2 and t_n + Δt; par the scheme's parameters; acc [4] the step's
+    work, reaction work, D_α, D_β (J); rows [k, nd] int64 the row of each free dof's unknown(s) in x (−1
+    constrained): row 0 the band row of the assembly's system, further rows those of a scheme with more
+    unknowns per dof (:attr:`CompiledScheme.rows`)."""
 
     state: np.ndarray
     loads: np.ndarray
+    fol: np.ndarray
     cvals: np.ndarray
     par: np.ndarray
     acc: np.ndarray
@@ -71,7 +73,8 @@ def drive(
     """Steps k = 0 … len(hs) − 1 of lengths hs (s) from the state in rows QN, VN, AN of s.state (updated
     in place).
 
-    factors [K, nf, nl] the load factors at each step's load times; cvtab [K or 1, 2, nc] the constrained
+    factors [K, nf, nl + nfol] the time-function factors at each step's load times (the table's loads, then
+    the follower loads', columns m.ftf); cvtab [K or 1, 2, nc] the constrained
     values at t_n + Δt/2 and t_n + Δt; ipar = (first step, save_every, n_steps, 1 if cvtab has a row per
     step (prescribed motion), 0 if s.cvals holds the constant values); sums [4] (work, reaction work,
     D_α, D_β) and counts [4] (steps, total, max, last Newton iterations) running, in place; per_step =
@@ -96,6 +99,8 @@ def drive(
                 for i in range(nl):
                     t += factors[k, f, i] * m.table[i, g]
                 s.loads[f, g] = t + m.grav[g]
+            for j in range(m.ftf.shape[0]):
+                s.fol[f, j] = factors[k, f, m.ftf[j]]
         if varying:
             for r in range(2):
                 for j in range(cvtab.shape[2]):
@@ -207,6 +212,7 @@ class ChunkRunner:
         self.data = StepData(
             state=z((7, nd)),
             loads=z((nfr, nd)),
+            fol=z((nfr, m.ftf.shape[0])),
             cvals=z((2, nc)),
             par=np.array(scheme.par, dtype=float),
             acc=z(4),
@@ -215,7 +221,7 @@ class ChunkRunner:
         self.c = np.array(
             [dt, newton.rtol, newton.xtol, assembly.length_scale, 0.0, newton.max_iterations, 0.0, 0.0]
         )
-        self.time_functions = list(assembly._time_functions)
+        self.time_functions = follower_time_functions(assembly)
         self.prescribed = assembly.prescribed.size > 0
         if self.prescribed:
             self.cvtab = z((k, 2, nc))
@@ -224,7 +230,7 @@ class ChunkRunner:
             self.cvtab = np.stack([cv, cv])[None].copy()
             self.data.cvals[:] = self.cvtab[0]
         self.hs, self.times = z(k), z(k + 1)
-        self.factors = z((k, nfr, m.table.shape[0]))
+        self.factors = z((k, nfr, len(self.time_functions)))
         self.ipar = np.array([0, save_every, n_steps, int(self.prescribed)], dtype=np.int64)
         r = k // save_every + 2
         self.its = z(k, dtype=np.int64)
