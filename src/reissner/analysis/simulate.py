@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import json
+import dataclasses
 import logging
 import time as _time
 from collections.abc import Callable, Sequence
@@ -201,6 +201,7 @@ def simulate(
     checkpoint: str | Path | None = None,
     checkpoint_every: int = 0,
     resume: Checkpoint | None = None,
+    checkpoint_inputs: dict | None = None,
     keep_in_memory: int | None = None,
     output_warning_bytes: float = 2e9,
     batched: bool = True,
@@ -220,7 +221,11 @@ def simulate(
     path) a :class:`~reissner.analysis.checkpoint.Checkpoint` of the last saved step is written every
     ``checkpoint_every`` steps (a multiple of ``save_every``; 0: only at the end, on interruption and on
     failure); ``resume`` continues from one, giving bitwise the results of the uninterrupted run (the first
-    record written is then the saved step after the checkpoint's).
+    record written is then the saved step after the checkpoint's). A checkpoint records the run's settings
+    (those above, the Newton options, the package version), the named parts of
+    :func:`~reissner.analysis.checkpoint.model_fingerprint` (time functions included) and
+    ``checkpoint_inputs`` (JSON data describing the caller's further inputs, e.g. the normalised model
+    file); a resume whose run differs in any of them raises ValueError naming what changed.
 
     Speed: a scheme with a compiled form (:meth:`Integrator.compiled`; every registry scheme's step on a
     banded system of linear elements, springs and point masses without follower loads) runs in the
@@ -277,12 +282,16 @@ def simulate(
         "t_start": float(t_start),
         "t_end": float(t_end),
         "save_every": int(save_every),
+        "n_steps": n_steps,
+        "newton": dataclasses.asdict(newton),
+        "reissner_version": _package_version(),
+        "inputs": dict(checkpoint_inputs or {}),
     }
     fingerprint = model_fingerprint(assembly)
     iterations = _IterationCounter()
     first_step = 1
     if resume is not None:
-        state, first_step = _resume(resume, settings, fingerprint, acc, iterations, n_steps)
+        state, first_step = _resume(resume, settings, fingerprint, state, acc, iterations, n_steps)
 
     if keep_in_memory is not None:
         check_int("keep_in_memory", keep_in_memory, minimum=1)
@@ -586,29 +595,24 @@ def _advance(integrator, assembly, state, h, newton, control, acc, cutbacks, dep
     return new_state, info.newton.iterations
 
 
-def _resume(ckpt: Checkpoint, settings: dict, fingerprint: str, acc, iterations, n_steps: int):
-    """State and first step of a resumed run; the accounting sums and iteration counts restored."""
-    for key in ("integrator", "dt", "t_start", "t_end", "save_every"):
-        if ckpt.settings.get(key) != settings[key]:
-            raise ValueError(
-                f"cannot resume: the checkpoint was made with {key} = {ckpt.settings.get(key)!r}, "
-                f"this run has {key} = {settings[key]!r}"
-            )
-    if json.dumps(ckpt.settings.get("parameters"), sort_keys=True) != json.dumps(
-        settings["parameters"], sort_keys=True
-    ):
+def _resume(ckpt: Checkpoint, settings: dict, fingerprint: dict, state, acc, iterations, n_steps: int):
+    """State and first step of a resumed run; the accounting sums and iteration counts restored. ValueError
+    (:meth:`Checkpoint.check_run`) if the checkpoint belongs to another run or its arrays do not fit."""
+    ckpt.check_run(settings, fingerprint, state, (acc.asm.model.n_nodes, 3), n_steps)
+    if set(ckpt.sums) != set(acc.sums()):
         raise ValueError(
-            f"cannot resume: integrator parameters {ckpt.settings.get('parameters')} in the checkpoint, "
-            f"{settings['parameters']} here"
+            f"cannot resume: the checkpoint's sums are {sorted(ckpt.sums)}, not {sorted(acc.sums())}"
         )
-    if ckpt.fingerprint != fingerprint:
-        raise ValueError("cannot resume: the checkpoint was made for a different model")
-    if not 0 <= ckpt.step <= n_steps:
-        raise ValueError(f"cannot resume: checkpoint step {ckpt.step} outside 0..{n_steps}")
     acc.restore(ckpt.sums, ckpt.reactions)
     iterations.restore(ckpt.iterations)
     state = State(ckpt.t, np.array(ckpt.q, dtype=float), np.array(ckpt.v, dtype=float), dict(ckpt.extra))
     return state, ckpt.step + 1
+
+
+def _package_version() -> str:
+    from reissner.io.netcdf import package_version
+
+    return package_version()
 
 
 class _IterationCounter:
