@@ -17,7 +17,8 @@ import numpy as np
 
 from reissner.io import results_schema as R
 from reissner.io.errors import ResultsFileError
-from reissner.io.netcdf import FORMAT, global_attributes
+from reissner.io.netcdf import FORMAT, file_state, global_attributes
+from reissner.io.runlock import writer_of
 
 __all__ = [
     "result_to_dataset",
@@ -158,14 +159,36 @@ def results_path(path: str | Path) -> Path:
 def open_results(path: str | Path):
     """Open a results directory (``DIR/results.nc``) or file as an in-memory ``xarray.Dataset``.
 
-    The padding of the ``status`` and ``message`` attributes is removed. A file of a run that was killed
-    holds the records synced before (``status`` then still reads "running").
+    The padding of the ``status`` and ``message`` attributes is removed. Only the file's valid records
+    (its ``n_records`` attribute, :func:`reissner.io.netcdf.file_state`) are read: records after them (a
+    run killed while writing, a resume under way) are dropped with a warning. A file of a run that is still
+    running, or that was killed (``status`` still "running" and no live writer holds the directory's lock),
+    is read up to its last synced record, with a warning. :class:`ResultsFileError` for a truncated file
+    (shorter than its valid records need) or one that claims more valid records than it stores.
     """
     import xarray as xr
 
     file = results_path(path)
     try:
+        state = file_state(file)
+    except OSError as exc:
+        raise ResultsFileError(f"{file} cannot be read: {exc.strerror}") from None
+    problem = state.problem()
+    if problem:
+        raise ResultsFileError(f"{problem}; its records cannot be trusted")
+    try:
         with xr.open_dataset(file, engine="netcdf4") as ds:
+            dim = "time" if "time" in ds.dims else "step"
+            n_valid = state.n_valid if state.n_valid >= 0 else int(ds.attrs.get("n_records", ds.sizes[dim]))
+            if dim in ds.dims and ds.sizes[dim] > n_valid:
+                log.warning(
+                    "%s: reading its %d valid records; the %d records after them were not completed by the "
+                    "run that wrote them and are ignored",
+                    file,
+                    n_valid,
+                    ds.sizes[dim] - n_valid,
+                )
+                ds = ds.isel({dim: slice(0, n_valid)})
             ds = ds.load()
     except (OSError, ValueError) as exc:
         raise ResultsFileError(f"{file} is not a readable netCDF file: {exc}") from None
@@ -176,6 +199,20 @@ def open_results(path: str | Path):
     for key in ("status", "message"):
         if isinstance(ds.attrs.get(key), str):
             ds.attrs[key] = ds.attrs[key].rstrip()
+    if ds.attrs.get("status") == "running":
+        writer = writer_of(file.parent)
+        if writer is None:
+            log.warning(
+                "%s: the run that wrote it stopped without closing it (killed?); reading its %d records "
+                "synced before; `reissner run MODEL.toml --resume %s` continues it",
+                file,
+                n_valid,
+                file.parent,
+            )
+        else:
+            log.warning(
+                "%s is still being written (by %s); reading its %d records so far", file, writer, n_valid
+            )
     return ds
 
 

@@ -6,6 +6,18 @@ a process killed at any moment leaves a file that holds every record synced befo
 netCDF-4 file offers no such guarantee: its B-trees and free-space metadata can be left half-written.)
 The writer syncs after every ``sync_every`` records and whenever ``sync_seconds`` of wall time have passed.
 
+The file records its own completeness: the global attribute ``n_records`` is the number of valid records
+(rewritten after the records at each sync, so it never counts a record not on disk) and ``status`` is
+"running" until :meth:`NetCDFWriter.close` writes the final one. Readers
+(:func:`reissner.io.dataset.open_results`, :func:`file_state`) read only the first ``n_records`` records and
+refuse a file shorter than those need (a truncated copy).
+
+A resumed run (``info["resumed_from_step"]``) never rewrites kept data: it opens the file in append mode,
+sets ``n_records`` back to the record of the checkpoint's step (netCDF-3 cannot shrink its unlimited
+dimension, so the records after it stay in the file, ignored, until overwritten) and writes on from there.
+A kill at any instant leaves a file whose ``n_records`` first records are valid and hold the checkpoint's
+step, which is all a further resume needs; memory does not grow with the records kept.
+
 netCDF-3 has no 64-bit integers; indices and iteration counts are stored as int32.
 """
 
@@ -13,7 +25,12 @@ from __future__ import annotations
 
 import json
 import logging
+import math
+import os
+import signal
+import struct
 import time as _time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +39,15 @@ import numpy as np
 from reissner.analysis.result import StepRecord
 from reissner.io import results_schema as R
 
-__all__ = ["NetCDFWriter", "package_version", "global_attributes", "STATUS_WIDTH", "MESSAGE_WIDTH"]
+__all__ = [
+    "NetCDFWriter",
+    "FileState",
+    "file_state",
+    "package_version",
+    "global_attributes",
+    "STATUS_WIDTH",
+    "MESSAGE_WIDTH",
+]
 
 log = logging.getLogger(__name__)
 
@@ -132,12 +157,21 @@ class NetCDFWriter:
 
     # ------------------------------------------------------------------------------------------ Sink
     def open(self, info: dict) -> None:
-        """Create the file, its dimensions, variables and global attributes. For a resumed run
-        (``info["resumed_from_step"]`` = k) the records of an existing file up to step k are kept."""
+        """Create the file, its dimensions, variables and global attributes. A resumed run
+        (``info["resumed_from_step"]`` = k) appends to the existing file after its record of step k."""
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        step = info.get("resumed_from_step")
+        if step is None:
+            self._create(info)
+        else:
+            self._append_after(int(step), info)
+        self.n_synced = self._n
+        self._last_sync = _time.monotonic()
+        log.info("streaming results to %s", self.path)
+
+    def _create(self, info: dict) -> None:
         import netCDF4
 
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        kept = self._records_to_keep(info.get("resumed_from_step"))
         ds = netCDF4.Dataset(self.path, "w", format=FORMAT)
         self._ds = ds
         nn, ne = int(info["n_nodes"]), int(info["n_elements"])
@@ -179,35 +213,51 @@ class NetCDFWriter:
             v = var("element_member", "i4", ("element",))
             v[:] = member_of
             v.members = json.dumps([m.name for m in self.model.members])
-        if kept:
-            n = len(kept["time"])
-            for name, values in kept.items():
-                ds[name][0:n] = values
-            self._n = n
+        self._n = 0
         ds.sync()
-        self.n_synced = self._n
-        self._last_sync = _time.monotonic()
-        log.info("streaming results to %s", self.path)
 
-    def _records_to_keep(self, step: int | None) -> dict | None:
-        """Time-dependent variables of the existing file with ``step <= step`` (None: a fresh file)."""
-        if step is None or not self.path.exists():
-            return None
+    def _append_after(self, step: int, info: dict) -> None:
+        """Open the existing file for appending after its record of ``step``: ``n_records`` is set back to
+        that record's count (synced) before anything is written. Reads O(log n) values of ``step``."""
         import netCDF4
 
-        with netCDF4.Dataset(self.path, "r") as old:
-            steps = np.asarray(old["step"][:])
-            n = int(np.searchsorted(steps, step, side="right"))
-            if n == 0 or steps[n - 1] != step:
+        if not self.path.exists():
+            raise ValueError(f"{self.path}: no results file to resume (it was deleted or moved)")
+        state = file_state(self.path)
+        problem = state.problem()
+        if problem:
+            raise ValueError(f"cannot resume: {problem}")
+        ds = netCDF4.Dataset(self.path, "a")
+        try:
+            for dim, key in (("node", "n_nodes"), ("element", "n_elements")):
+                if dim not in ds.dimensions or len(ds.dimensions[dim]) != int(info[key]):
+                    raise ValueError(f"{self.path}: its {dim} dimension does not match the model's {key}")
+            if "step" not in ds.variables:
+                raise ValueError(f"{self.path}: not a results file of a dynamic run (no step variable)")
+            steps = ds["step"]
+            lo, hi = 0, state.n_valid  # the first record with step > `step`, by bisection (steps increase)
+            while lo < hi:
+                mid = (lo + hi) // 2
+                if int(steps[mid]) <= step:
+                    lo = mid + 1
+                else:
+                    hi = mid
+            if lo == 0 or int(steps[lo - 1]) != step:
+                last = int(steps[state.n_valid - 1]) if state.n_valid else "none"
                 raise ValueError(
-                    f"{self.path}: holds no record of step {step} to resume from "
-                    f"(its last record is step {int(steps[-1]) if steps.size else 'none'})"
+                    f"{self.path}: holds no record of step {step} to resume from among its {state.n_valid} "
+                    f"valid records (the last is step {last})"
                 )
-            return {
-                name: np.asarray(var[:n])
-                for name, var in old.variables.items()
-                if var.dimensions and var.dimensions[0] == "time"
-            }
+        except BaseException:
+            ds.close()
+            raise
+        self._ds = ds
+        _crash_point("resume-opened")
+        self._n = lo
+        ds.setncattr("status", "running".ljust(STATUS_WIDTH))
+        ds.setncattr("n_records", np.int32(lo))
+        ds.sync()
+        _crash_point("resume-truncated")
 
     def write(self, record: StepRecord) -> None:
         """Append one record; sync every ``sync_every`` records or ``sync_seconds``."""
@@ -228,15 +278,20 @@ class NetCDFWriter:
                 value = int(round(value)) if np.isfinite(value) else -1
             ds[name][i] = value
         self._n += 1
+        _crash_point("write")
         self._since_sync += 1
         now = _time.monotonic()
         if self._since_sync >= self.sync_every or now - self._last_sync >= self.sync_seconds:
             self.sync()
 
     def sync(self) -> None:
-        """Write buffered records and the record count to the file."""
+        """Write buffered records, then the count of valid records (``n_records``), to the file."""
         if self._ds is not None:
-            self._ds.sync()
+            self._ds.sync()  # the records and the header's record count
+            _crash_point("sync-records")
+            if self._n != self.n_synced:
+                self._ds.setncattr("n_records", np.int32(self._n))
+                self._ds.sync()
             self._since_sync = 0
             self._last_sync = _time.monotonic()
             self.n_synced = self._n
@@ -246,9 +301,10 @@ class NetCDFWriter:
         ds = self._ds
         if ds is None:
             return
-        ds.setncattr("status", str(status)[:STATUS_WIDTH].ljust(STATUS_WIDTH))
+        self.sync()
+        _crash_point("close")
         ds.setncattr("message", str(message)[:MESSAGE_WIDTH].ljust(MESSAGE_WIDTH))
-        ds.setncattr("n_records", np.int32(self._n))
+        ds.setncattr("status", str(status)[:STATUS_WIDTH].ljust(STATUS_WIDTH))
         ds.close()
         self._ds = None
         self.n_synced = self._n
@@ -258,3 +314,139 @@ class NetCDFWriter:
     def n_written(self) -> int:
         """Records written so far."""
         return self._n
+
+
+# ====================================================================================== file completeness
+@dataclass(frozen=True)
+class FileState:
+    """What a results file says of its own completeness, and whether the bytes are there.
+
+    ``n_stored``: records of the unlimited dimension (the header's count); ``n_valid``: the ``n_records``
+    attribute (``n_stored`` for files without it; -1 where unknown); ``status``: the ``status``
+    attribute, padding removed; ``size`` and ``needed``: the file's bytes and those its ``n_valid``
+    records and fixed variables need (None if the format is not netCDF-3)."""
+
+    path: Path
+    n_stored: int
+    n_valid: int
+    status: str
+    size: int
+    needed: int | None
+    header_complete: bool = True
+
+    def problem(self) -> str | None:
+        """Why the file cannot be read as it says (truncated, more valid records than stored), or None."""
+        if not self.header_complete:
+            return f"{self.path} is truncated inside its header ({self.size} bytes)"
+        if self.n_valid > self.n_stored:
+            return (
+                f"{self.path} says it holds {self.n_valid} valid records but stores only {self.n_stored}: "
+                "the file is damaged"
+            )
+        if self.needed is not None and self.size < self.needed:
+            return (
+                f"{self.path} is truncated: it has {self.size} bytes, its {self.n_valid} records need "
+                f"{self.needed} (an incomplete copy or download?)"
+            )
+        return None
+
+
+_NC_SIZES = {1: 1, 2: 1, 3: 2, 4: 4, 5: 4, 6: 8}
+
+
+def _layout(fh) -> tuple[int, list[tuple[bool, int, int, int]], dict[str, object]] | None:
+    """Parse a netCDF-3 (CDF-1 or CDF-2) header: (the record count, [(is a record variable, begin, vsize,
+    bytes of one record or of the whole variable)], the integer and text global attributes)."""
+    magic = fh.read(4)
+    if len(magic) < 4 or magic[:3] != b"CDF" or magic[3] not in (1, 2):
+        return None
+    wide = magic[3] == 2
+
+    def u32() -> int:
+        b = fh.read(4)
+        if len(b) < 4:
+            raise EOFError
+        return struct.unpack(">I", b)[0]
+
+    def name() -> str:
+        n = u32()
+        text = fh.read(n)
+        fh.read((-n) % 4)
+        return text.decode("utf-8", "replace")
+
+    def atts() -> dict[str, object]:
+        u32()
+        out = {}
+        for _ in range(u32()):
+            key, kind, count = name(), u32(), u32()
+            size = _NC_SIZES.get(kind, 1) * count
+            raw = fh.read(size)
+            fh.read((-size) % 4)
+            if kind == 2:
+                out[key] = raw.decode("utf-8", "replace")
+            elif kind == 4 and count == 1:
+                out[key] = struct.unpack(">i", raw)[0]
+        return out
+
+    numrecs = u32()
+    u32()
+    dims = [(name(), u32())[1] for _ in range(u32())]
+    gatts = atts()
+    u32()
+    variables = []
+    for _ in range(u32()):
+        name()
+        ids = [u32() for _ in range(u32())]
+        atts()
+        kind, vsize = u32(), u32()
+        begin = struct.unpack(">Q", fh.read(8))[0] if wide else u32()
+        record = bool(ids) and dims[ids[0]] == 0
+        shape = [dims[i] for i in ids[1 if record else 0 :]]
+        variables.append((record, begin, vsize, _NC_SIZES.get(kind, 1) * math.prod(shape)))
+    return numrecs, variables, gatts
+
+
+def file_state(path: str | Path) -> FileState:
+    """The :class:`FileState` of a results file, from its header alone (no data is read)."""
+    path = Path(path)
+    size = path.stat().st_size
+    with open(path, "rb") as fh:
+        try:
+            parsed = _layout(fh)
+        except (EOFError, struct.error, IndexError):
+            return FileState(path, 0, 0, "", size, size + 1, header_complete=False)
+    if parsed is None:  # not netCDF-3: nothing to check here (n_valid -1: unknown)
+        return FileState(path, 0, -1, "", size, None)
+    numrecs, variables, gatts = parsed
+    n_valid = gatts.get("n_records")
+    n_valid = numrecs if not isinstance(n_valid, int) else n_valid
+    records = [v for v in variables if v[0]]
+    if not records:  # no unlimited dimension (a static file): every record is a fixed variable's
+        numrecs = max(n_valid, 0)
+    recsize = records[0][3] if len(records) == 1 else sum(v[2] for v in records)
+    ends = [begin + nbytes for rec, begin, _, nbytes in variables if not rec]
+    if n_valid > 0:
+        ends += [begin + (min(n_valid, numrecs) - 1) * recsize + nbytes for _, begin, _, nbytes in records]
+    status = gatts.get("status", "")
+    return FileState(path, numrecs, n_valid, str(status).rstrip(), size, max(ends, default=0))
+
+
+#: Test hook: ``REISSNER_CRASH_AT=NAME`` or ``NAME:K`` SIGKILLs this process at the K-th (default first)
+#: pass through the point NAME of the writer ("resume-opened", "resume-truncated", "write",
+#: "sync-records", "close"), so that tests can kill a run at an exact phase.
+_CRASH_COUNTS: dict[str, int] = {}
+
+
+_CRASH_AT = os.environ.get("REISSNER_CRASH_AT", "")
+
+
+def _crash_point(name: str) -> None:
+    spec = _CRASH_AT
+    if not spec:
+        return
+    target, _, count = spec.partition(":")
+    if target != name:
+        return
+    _CRASH_COUNTS[name] = _CRASH_COUNTS.get(name, 0) + 1
+    if _CRASH_COUNTS[name] >= int(count or 1):
+        os.kill(os.getpid(), signal.SIGKILL)
