@@ -207,16 +207,30 @@ def cmd_run(args) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise BadInput(f"--out {out}: cannot create the output directory ({exc.strerror})") from None
-    try:
-        shutil.copyfile(args.model, out / "model.toml")
-    except shutil.SameFileError:
-        pass
     command = " ".join(["reissner", *sys.argv[1:]]) if sys.argv else "reissner run"
     attrs = _file_attrs(mf, command)
-    a = mf.analysis
-    if a.kind in STATIC_STATUS:
-        return _run_static(args, mf, out, attrs, static_summary, stdout)
-    return _run_dynamic(args, mf, out, attrs, run_summary, stdout, stderr)
+    from reissner.io.runlock import DirectoryLocked, RunLock
+
+    try:  # one writer per output directory, for the whole run (docs/robustness.md)
+        lock = RunLock(out, command).acquire()
+    except DirectoryLocked as exc:
+        raise BadInput(f"--out {out}: {exc}") from None
+    try:
+        if not args.resume:  # a fresh run: an earlier run's checkpoint no longer describes results.nc
+            (out / "checkpoint.npz").unlink(missing_ok=True)
+        if mf.analysis.kind in STATIC_STATUS:
+            _copy_model(args.model, out)
+            return _run_static(args, mf, out, attrs, static_summary, stdout)
+        return _run_dynamic(args, mf, out, attrs, run_summary, stdout, stderr)
+    finally:
+        lock.release()
+
+
+def _copy_model(model: str, out: Path) -> None:
+    try:
+        shutil.copyfile(model, out / "model.toml")
+    except shutil.SameFileError:
+        pass
 
 
 def _run_dynamic(args, mf, out: Path, attrs: dict, run_summary, stdout, stderr) -> int:
@@ -234,11 +248,16 @@ def _run_dynamic(args, mf, out: Path, attrs: dict, run_summary, stdout, stderr) 
     a = mf.analysis
     ckpt_path = out / "checkpoint.npz"
     resume = None
+    # the normalised model file (its prose aside) and the options that change results, checked on resume
+    spec = mf.spec.model_dump(mode="json", warnings=False, exclude={"description", "units"})
+    inputs = {"model_file": spec, "max_cutbacks": args.max_cutbacks}
     if args.resume:
         try:
             resume = Checkpoint.load(ckpt_path)
+            resume.check_inputs(inputs)
         except ValueError as exc:
             raise BadInput(f"--resume {args.resume}: {exc}") from None
+    _copy_model(args.model, out)
     every = args.checkpoint_every
     if every is None:
         every = a.save_every * max(1, math.ceil(100 / a.save_every))
@@ -272,6 +291,7 @@ def _run_dynamic(args, mf, out: Path, attrs: dict, run_summary, stdout, stderr) 
                 checkpoint=ckpt_path,
                 checkpoint_every=every,
                 resume=resume,
+                checkpoint_inputs=inputs,
             )
     except SimulationError as exc:
         failed, result = str(exc), exc.result
