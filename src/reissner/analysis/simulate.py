@@ -223,7 +223,7 @@ def simulate(
     record written is then the saved step after the checkpoint's).
 
     Speed: a scheme with a compiled form (:meth:`Integrator.compiled`; every registry scheme's step on a
-    banded system of linear elements, springs and point masses without follower loads) runs in the
+    banded system of beam elements of order 1–3, springs and point masses without follower loads) runs in the
     compiled loop of :mod:`reissner.solvers.driver`, in chunks of up to 256 steps (fewer on large
     models: about 10 ms of work) per call, the records of saved steps computed there too; callbacks,
     records, checkpoints and stop requests then follow step by step as above. A step that fails in a

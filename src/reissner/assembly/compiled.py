@@ -15,9 +15,15 @@ dofs, ns springs, nn nodes, nl loads):
   nodal forces (N, N m);
 - node_dofs [nn, 3], q0 [nd] the reference configuration, is_rot [nd] 1 on rotation dofs;
 - floor [4]: (reach₀ (m), floor per reach (N/m), max mass row sum (kg), length scale ℓ (m)) of the
-  round-off floor of :meth:`Assembly.update_floor` / :meth:`Assembly.inertia_floor`.
+  round-off floor of :meth:`Assembly.update_floor` / :meth:`Assembly.inertia_floor`;
+- higher-order group (all Lagrange elements of order 2 and 3, nh of them, padded to order 3): hdofs
+  [nh, 16] and hgauss [nh, 3, 16] the tables of :mod:`reissner.elements.lagrange_numba`, hmass
+  [nh, 12, 12] consistent mass (kg, kg m²);
+- row_seg [n_segments] the model segment of each element row: the element arrays (stress, strain
+  increments) have the linear elements' rows first, then one row per higher-order Gauss point (those of an
+  order-p element lie in its p segments, as :meth:`Assembly.resultants` reports them).
 
-Compiled paths apply to banded systems of linear (order 1) elements, springs and point masses.
+Compiled paths apply to banded systems of beam elements of order 1–3, springs and point masses.
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from reissner.elements.lagrange_numba import MAX_DOFS, lagrange_kernel, lagrange_tables
 from reissner.elements.linear_numba import element_kernel
 
 __all__ = ["CompiledModel", "compiled_model", "compiled_reason", "measures", "round_off_floor"]
@@ -57,12 +64,14 @@ class CompiledModel(NamedTuple):
     q0: np.ndarray
     is_rot: np.ndarray
     floor: np.ndarray
+    hdofs: np.ndarray
+    hgauss: np.ndarray
+    hmass: np.ndarray
+    row_seg: np.ndarray
 
 
 def compiled_reason(assembly) -> str | None:
     """Why ``assembly`` has no compiled model (a sentence), or None if it has one."""
-    if getattr(assembly, "has_higher_order", False):
-        return "higher-order elements take the vectorised path"
     if assembly.system.method != "banded":
         return f"the {assembly.system.method} linear system takes the vectorised path"
     if getattr(assembly, "has_follower_loads", False):
@@ -137,7 +146,41 @@ def _build(assembly) -> CompiledModel:
         floor=np.array(
             [assembly._reach0, assembly._floor_per_reach, assembly._mass_row_max, assembly.length_scale]
         ),
+        **_lagrange_arrays(assembly),
     )
+
+
+def _lagrange_arrays(assembly) -> dict:
+    """hdofs, hgauss, hmass and row_seg of the CompiledModel (module docstring) from the assembly's
+    higher-order groups."""
+    ne = assembly.elements.dofs.shape[0]
+    segs = [np.asarray(assembly.linear_segments, dtype=np.int64)]
+    dofs, gauss, mass = [np.zeros((0, 16), dtype=np.int64)], [np.zeros((0, 3, 16))], [np.zeros((0, 12, 12))]
+    row = ne
+    for grp, gsegs, Me in zip(assembly.groups, assembly.group_segments, assembly.group_mass[1:], strict=True):
+        n, p = grp.n_elements, grp.order
+        g, d = lagrange_tables(grp, row + np.arange(n * p).reshape(n, p))
+        k = Me.shape[1]
+        M = np.zeros((n, MAX_DOFS, MAX_DOFS))
+        M[:, :k, :k] = Me
+        gauss.append(g)
+        dofs.append(d)
+        mass.append(M)
+        segs.append(np.asarray(gsegs, dtype=np.int64).ravel())
+        row += n * p
+    return dict(
+        hdofs=np.ascontiguousarray(np.concatenate(dofs)),
+        hgauss=np.ascontiguousarray(np.concatenate(gauss)),
+        hmass=np.ascontiguousarray(np.concatenate(mass)),
+        row_seg=np.ascontiguousarray(np.concatenate(segs)),
+    )
+
+
+def to_segments(m: CompiledModel, rows: np.ndarray) -> np.ndarray:
+    """An element array [n_rows, 3] in row order (module docstring) in model-segment order."""
+    out = np.empty_like(rows)
+    out[m.row_seg] = rows
+    return out
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -161,8 +204,8 @@ def round_off_floor(m, q, mass_coeff):  # pragma: no cover
 @njit(cache=True, error_model="numpy")
 def measures(m, q, v, res, out):  # pragma: no cover
     """Energies and momenta of the state (q, v) [nd]: out[0:6] = T, V, V_g (J), P_x, P_y (kg m/s), H about
-    the origin (kg m²/s); res [ne, 3] the material resultants (N, Q, M) at each element's Gauss point.
-    V includes the springs; V_g is measured from the reference configuration."""
+    the origin (kg m²/s); res [n_segments, 3] the material resultants (N, Q, M) at each segment's Gauss
+    point (in segment order). V includes the springs; V_g is measured from the reference configuration."""
     props, edofs, emass = m.props, m.edofs, m.emass
     T = 0.0
     V = 0.0
@@ -179,9 +222,10 @@ def measures(m, q, v, res, out):  # pragma: no cover
         c, s = np.cos(thg), np.sin(thg)
         g0 = (c * rpx + s * rpy) - props[e, 2]
         g1 = (-s * rpx + c * rpy) - props[e, 3]
-        res[e, 0] = EA * g0
-        res[e, 1] = GA * g1
-        res[e, 2] = EI * kappa
+        r = m.row_seg[e]
+        res[r, 0] = EA * g0
+        res[r, 1] = GA * g1
+        res[r, 2] = EI * kappa
         V += 0.5 * L * (EA * g0**2 + GA * g1**2 + EI * kappa**2)
         for a in range(6):
             s_ = 0.0
@@ -199,6 +243,13 @@ def measures(m, q, v, res, out):  # pragma: no cover
             px += sx
             py += sy
             H += q[d[3 * a]] * sy - q[d[3 * a + 1]] * sx + sr
+    if m.hdofs.shape[0] > 0:
+        hv, hT, hpx, hpy, hH = lagrange_measures(m, q, v, res)
+        V += hv
+        T += hT
+        px += hpx
+        py += hpy
+        H += hH
     for g in range(q.shape[0]):
         T += m.pmass[g] * v[g] * v[g]
     nd_ = m.node_dofs
@@ -224,6 +275,58 @@ def measures(m, q, v, res, out):  # pragma: no cover
     out[5] = H
 
 
+@njit(cache=True, error_model="numpy")
+def lagrange_measures(m, q, v, res):  # pragma: no cover
+    """The higher-order group's part of :func:`measures`: (V (J), vᵀMv (2 J), P_x, P_y (kg m/s), H about the
+    origin (kg m²/s)); its resultants into res [n_segments, 3]."""
+    hd, hg, hm = m.hdofs, m.hgauss, m.hmass
+    V = 0.0
+    T = 0.0
+    px = 0.0
+    py = 0.0
+    H = 0.0
+    for e in range(hd.shape[0]):
+        p = hd[e, 12]
+        n = p + 1
+        for g in range(p):
+            gp = hg[e, g]
+            rpx = 0.0
+            rpy = 0.0
+            th = 0.0
+            kappa = 0.0
+            for a in range(n):
+                rpx += gp[12 + a] * q[hd[e, 3 * a]]
+                rpy += gp[12 + a] * q[hd[e, 3 * a + 1]]
+                th += gp[8 + a] * q[hd[e, 3 * a + 2]]
+                kappa += gp[12 + a] * q[hd[e, 3 * a + 2]]
+            th += gp[1]
+            c, s = np.cos(th), np.sin(th)
+            g0 = (c * rpx + s * rpy) - gp[2]
+            g1 = (-s * rpx + c * rpy) - gp[3]
+            r = m.row_seg[hd[e, 13 + g]]
+            res[r, 0] = gp[4] * g0
+            res[r, 1] = gp[5] * g1
+            res[r, 2] = gp[6] * kappa
+            V += 0.5 * gp[0] * (gp[4] * g0**2 + gp[5] * g1**2 + gp[6] * kappa**2)
+        for a in range(3 * n):
+            t = 0.0
+            for b in range(3 * n):
+                t += hm[e, a, b] * v[hd[e, b]]
+            T += v[hd[e, a]] * t
+        for a in range(n):  # translational and rotational blocks of the consistent mass
+            sx = 0.0
+            sy = 0.0
+            sr = 0.0
+            for b in range(n):
+                sx += hm[e, 3 * a, 3 * b] * v[hd[e, 3 * b]]
+                sy += hm[e, 3 * a, 3 * b] * v[hd[e, 3 * b + 1]]
+                sr += hm[e, 3 * a + 2, 3 * b + 2] * v[hd[e, 3 * b + 2]]
+            px += sx
+            py += sy
+            H += q[hd[e, 3 * a]] * sy - q[hd[e, 3 * a + 1]] * sx + sr
+    return V, T, px, py, H
+
+
 # ------------------------------------------------------------------------------------------- assembly
 # The pieces every scheme's residual is made of, written into the band storage of the Newton matrix
 # (LAPACK layout: A[i, j] at ab[j, 2b + i − j], rows 0 … b−1 the pivoting fill-in).
@@ -246,10 +349,11 @@ def begin_matrix(m, ab, mass_coeff):  # pragma: no cover
 def add_beams(
     m, w, qa, qb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
 ):  # pragma: no cover
-    """The beam group's algorithmic force f(qa, qb; α) [nd] added to fint; if inert, its consistent-mass
+    """The beam groups' algorithmic force f(qa, qb; α) [nd] added to fint; if inert, their consistent-mass
     product M dv added to inertia; if need, ``kscale · (∂f/∂qb + s ∂f/∂qa) + mass_coeff · M`` added to the
-    band storage w.ab; stress, dstrain [ne, 3] the element outputs of
-    :func:`~reissner.elements.linear_numba.element_kernel`."""
+    band storage w.ab; stress, dstrain [n_rows, 3] the element outputs of
+    :func:`~reissner.elements.linear_numba.element_kernel` (rows of the linear elements) and of
+    :func:`add_lagrange_beams` (the higher-order Gauss points' rows)."""
     edofs, emass = m.edofs, m.emass
     ab = w.ab
     xa, xb, fe, Ke = w.r6[0], w.r6[1], w.r6[2], w.Ke
@@ -269,6 +373,42 @@ def add_beams(
                 inertia[g] += t
         if need:
             add_element_matrix(m, ab, e, Ke, kscale, mass_coeff)
+    if m.hdofs.shape[0] > 0:  # a model without higher-order elements pays no call
+        add_lagrange_beams(
+            m, w, qa, qb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
+        )
+
+
+@njit(cache=True, error_model="numpy")
+def add_lagrange_beams(
+    m, w, qa, qb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
+):  # pragma: no cover
+    """:func:`add_beams` for the higher-order group (called by it): the force of
+    :func:`~reissner.elements.lagrange_numba.lagrange_kernel` added to fint, M dv to inertia (if inert),
+    ``kscale · (∂f/∂qb + s ∂f/∂qa) + mass_coeff · M`` to the band storage (if need); the Gauss points'
+    outputs in their rows of stress, dstrain. w.Kb[0] holds the element tangent."""
+    hd, hm, band_of = m.hdofs, m.hmass, m.band_of
+    ab = w.ab
+    Ke = w.Kb[0]
+    kv = 2 * m.band[0]
+    for e in range(hd.shape[0]):
+        lagrange_kernel(m.hgauss, hd, e, qa, qb, alpha, s, need, fint, Ke, stress, dstrain)
+        nd = 3 * (hd[e, 12] + 1)
+        if inert:
+            for a in range(nd):
+                t = 0.0
+                for b in range(nd):
+                    t += hm[e, a, b] * dv[hd[e, b]]
+                inertia[hd[e, a]] += t
+        if need:
+            for b in range(nd):
+                col = band_of[hd[e, b]]
+                if col < 0:
+                    continue
+                for a in range(nd):
+                    row = band_of[hd[e, a]]
+                    if row >= 0:
+                        ab[col, kv + row - col] += kscale * Ke[a, b] + mass_coeff * hm[e, a, b]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -299,12 +439,20 @@ def mass_times(m, v, out):  # pragma: no cover
             for b in range(6):
                 t += emass[e, a, b] * v[edofs[e, b]]
             out[edofs[e, a]] += t
+    hd, hm = m.hdofs, m.hmass
+    for e in range(hd.shape[0]):
+        nd = 3 * (hd[e, 12] + 1)
+        for a in range(nd):
+            t = 0.0
+            for b in range(nd):
+                t += hm[e, a, b] * v[hd[e, b]]
+            out[hd[e, a]] += t
 
 
 @njit(cache=True, error_model="numpy")
 def internal_force(m, w, q, out, stress):  # pragma: no cover
-    """out = f_int(q) [nd] of the beams and springs (static force); stress [ne, 3] the resultants (row 4
-    of w.el takes the unused strain increments)."""
+    """out = f_int(q) [nd] of the beams and springs (static force); stress [n_rows, 3] the resultants
+    (row 4 of w.el takes the unused strain increments)."""
     for g in range(q.shape[0]):
         out[g] = 0.0
     no = q.shape[0] < 0  # a runtime False: literal flags would compile add_beams once more
@@ -346,14 +494,22 @@ def add_springs(m, ab, qa, qb, wb, wa, tw, fint, need):  # pragma: no cover
 
 @njit(cache=True, error_model="numpy", inline="always")
 def strain_dissipation(m, qa, qb, dstrain):  # pragma: no cover
-    """Σ_e L_e (EA ΔΓ₁² + GA ΔΓ₂² + EI Δκ²) from the strain increments dstrain [ne, 3], plus the springs'
-    Δuᵀ K Δu between qa and qb (J per unit α)."""
+    """Σ_e L_e (EA ΔΓ₁² + GA ΔΓ₂² + EI Δκ²) from the strain increments dstrain [n_rows, 3] (and its
+    Gauss-point sum Σ_g w_g J_g (…) over the higher-order elements), plus the springs' Δuᵀ K Δu between qa
+    and qb (J per unit α)."""
     p = m.props
     d = 0.0
     for e in range(p.shape[0]):
         d += p[e, 0] * (
             p[e, 4] * dstrain[e, 0] ** 2 + p[e, 5] * dstrain[e, 1] ** 2 + p[e, 6] * dstrain[e, 2] ** 2
         )
+    hd, hg = m.hdofs, m.hgauss
+    for e in range(hd.shape[0]):
+        for g in range(hd[e, 12]):
+            r = hd[e, 13 + g]
+            gp = hg[e, g]
+            dens = gp[4] * dstrain[r, 0] ** 2 + gp[5] * dstrain[r, 1] ** 2 + gp[6] * dstrain[r, 2] ** 2
+            d += gp[0] * dens
     for k in range(m.sdofs.shape[0]):
         g0, g1 = m.sdofs[k, 0], m.sdofs[k, 1]
         du = (qb[g0] - m.sref[k, 0]) - (qa[g0] - m.sref[k, 0])

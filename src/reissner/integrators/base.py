@@ -16,7 +16,7 @@ from typing import ClassVar
 import numpy as np
 
 from reissner.assembly.assembler import Assembly
-from reissner.assembly.compiled import compiled_model
+from reissner.assembly.compiled import compiled_model, to_segments
 from reissner.solvers.compiled_newton import STRESS2, raise_for_status
 from reissner.solvers.continuation import continuation_solve
 from reissner.solvers.driver import REACT, ChunkRunner, CompiledScheme
@@ -213,7 +213,7 @@ class Integrator(ABC):
             work=float(s.acc[0]),
             dissipation_alpha=float(s.acc[2]),
             dissipation_beta=float(s.acc[3]),
-            stress=runner.work.el[STRESS2].copy(),
+            stress=to_segments(m, runner.work.el[STRESS2]),
             reactions=s.state[REACT].copy(),
             work_reactions=float(s.acc[1]),
         )

@@ -390,8 +390,10 @@ class EnergyDecaying2(Integrator):
     def compiled(self, assembly: Assembly) -> CompiledScheme | None:
         """The compiled form on ``assembly``: unknowns (q_a, q_b) in the stage system (:meth:`stage_system`),
         or None where the kernels do not take the model (no kernel declared by this class; higher-order
-        elements, follower loads or a sparse system, :func:`~reissner.assembly.compiled.compiled_reason`;
-        springs, which the scheme refuses)."""
+        elements and springs, which the scheme refuses; follower loads or a sparse system,
+        :func:`~reissner.assembly.compiled.compiled_reason`)."""
+        if getattr(assembly, "has_higher_order", False):  # the kernels take 2-node elements only
+            return None
         kernel = type(self).__dict__.get("kernel")
         if kernel is None or compiled_reason(assembly) is not None or getattr(assembly, "has_springs", False):
             return None

@@ -174,7 +174,10 @@ class EnergyMomentum(Integrator):
         return ()
 
     def compiled(self, assembly: Assembly):
-        """The compiled form (:meth:`Integrator.compiled`); refuses springs like :meth:`init`."""
+        """The compiled form (:meth:`Integrator.compiled`); refuses springs and higher-order elements like
+        :meth:`init`."""
+        if getattr(assembly, "has_higher_order", False):  # the kernels take 2-node elements only
+            assembly.require_linear_elements("energy-momentum")
         if getattr(assembly, "has_springs", False):
             assembly.require_linear_elements("energy-momentum")
         return super().compiled(assembly)

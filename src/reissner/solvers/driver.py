@@ -10,7 +10,8 @@ and the control vector c (:data:`~reissner.solvers.compiled_newton.CONTROL`):
   :mod:`reissner.solvers.compiled_newton`);
 - ``finish(m, w, s, c)``: the new state (rows Q1, V1, A1 of s.state), the reactions (row REACT), s.acc =
   (work f·Δq of the scheme's loads with gravity, reaction work, D_α, D_β) (J) and the step's algorithmic
-  resultants ``w.el[STRESS2]`` [ne, 3] from the converged evaluation.
+  resultants ``w.el[STRESS2]`` [n_rows, 3] (the compiled model's element rows) from the converged
+  evaluation.
 
 :func:`drive` is the only loop: per step the loads at the scheme's load times (``factors @ table +
 gravity``), the constrained values, predict → Newton → finish, the running sums (gravity's work removed:
@@ -195,7 +196,7 @@ class ChunkRunner:
         self.t_start, self.dt, self.t_end = float(t_start), float(dt), float(t_end)
         self.n_steps = int(n_steps)
         self.capacity = k = int(capacity)
-        nd, ne = assembly.n_dofs, m.props.shape[0]
+        nd, ne = assembly.n_dofs, m.row_seg.shape[0]  # element rows: one per model segment
         system = assembly.system if scheme.system is None else scheme.system
         self.work = make_work(system.n, system.bandwidth, nd, ne, newton.max_iterations)
         nfr = len(scheme.load_fractions)
