@@ -18,7 +18,8 @@ dofs, ns springs, nn nodes, nl loads):
   round-off floor of :meth:`Assembly.update_floor` / :meth:`Assembly.inertia_floor`;
 - higher-order group (all Lagrange elements of order 2 and 3, nh of them, padded to order 3): hdofs
   [nh, 16] and hgauss [nh, 3, 16] the tables of :mod:`reissner.elements.lagrange_numba`, hmass
-  [nh, 12, 12] consistent mass (kg, kg m²);
+  [nh, 12, 12] consistent mass (kg, kg m²); in a model without them, three empty 1-D arrays (a type of
+  their own: the section "higher-order group" below);
 - row_seg [n_segments] the model segment of each element row: the element arrays (stress, strain
   increments) have the linear elements' rows first, then one row per higher-order Gauss point (those of an
   order-p element lie in its p segments, as :meth:`Assembly.resultants` reports them).
@@ -33,6 +34,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from numba.extending import overload
 
 from reissner.elements.lagrange_numba import MAX_DOFS, lagrange_kernel, lagrange_tables
 from reissner.elements.linear_numba import element_kernel
@@ -155,6 +157,9 @@ def _lagrange_arrays(assembly) -> dict:
     higher-order groups."""
     ne = assembly.elements.dofs.shape[0]
     segs = [np.asarray(assembly.linear_segments, dtype=np.int64)]
+    if not assembly.groups:  # no group: a type of its own (the section "higher-order group" below)
+        z = np.zeros(0)
+        return dict(hdofs=np.zeros(0, dtype=np.int64), hgauss=z, hmass=z, row_seg=segs[0])
     dofs, gauss, mass = [np.zeros((0, 16), dtype=np.int64)], [np.zeros((0, 3, 16))], [np.zeros((0, 12, 12))]
     row = ne
     for grp, gsegs, Me in zip(assembly.groups, assembly.group_segments, assembly.group_mass[1:], strict=True):
@@ -243,13 +248,12 @@ def measures(m, q, v, res, out):  # pragma: no cover
             px += sx
             py += sy
             H += q[d[3 * a]] * sy - q[d[3 * a + 1]] * sx + sr
-    if m.hdofs.shape[0] > 0:
-        hv, hT, hpx, hpy, hH = lagrange_measures(m, q, v, res)
-        V += hv
-        T += hT
-        px += hpx
-        py += hpy
-        H += hH
+    hv, hT, hpx, hpy, hH = higher_order_measures(m, q, v, res)
+    V += hv
+    T += hT
+    px += hpx
+    py += hpy
+    H += hH
     for g in range(q.shape[0]):
         T += m.pmass[g] * v[g] * v[g]
     nd_ = m.node_dofs
@@ -373,10 +377,9 @@ def add_beams(
                 inertia[g] += t
         if need:
             add_element_matrix(m, ab, e, Ke, kscale, mass_coeff)
-    if m.hdofs.shape[0] > 0:  # a model without higher-order elements pays no call
-        add_lagrange_beams(
-            m, w, qa, qb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
-        )
+    higher_order_beams(
+        m, w, qa, qb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
+    )
 
 
 @njit(cache=True, error_model="numpy")
@@ -439,14 +442,7 @@ def mass_times(m, v, out):  # pragma: no cover
             for b in range(6):
                 t += emass[e, a, b] * v[edofs[e, b]]
             out[edofs[e, a]] += t
-    hd, hm = m.hdofs, m.hmass
-    for e in range(hd.shape[0]):
-        nd = 3 * (hd[e, 12] + 1)
-        for a in range(nd):
-            t = 0.0
-            for b in range(nd):
-                t += hm[e, a, b] * v[hd[e, b]]
-            out[hd[e, a]] += t
+    higher_order_mass_times(m, v, out)
 
 
 @njit(cache=True, error_model="numpy")
@@ -503,13 +499,7 @@ def strain_dissipation(m, qa, qb, dstrain):  # pragma: no cover
         d += p[e, 0] * (
             p[e, 4] * dstrain[e, 0] ** 2 + p[e, 5] * dstrain[e, 1] ** 2 + p[e, 6] * dstrain[e, 2] ** 2
         )
-    hd, hg = m.hdofs, m.hgauss
-    for e in range(hd.shape[0]):
-        for g in range(hd[e, 12]):
-            r = hd[e, 13 + g]
-            gp = hg[e, g]
-            dens = gp[4] * dstrain[r, 0] ** 2 + gp[5] * dstrain[r, 1] ** 2 + gp[6] * dstrain[r, 2] ** 2
-            d += gp[0] * dens
+    d += higher_order_dissipation(m, dstrain)
     for k in range(m.sdofs.shape[0]):
         g0, g1 = m.sdofs[k, 0], m.sdofs[k, 1]
         du = (qb[g0] - m.sref[k, 0]) - (qa[g0] - m.sref[k, 0])
@@ -543,3 +533,97 @@ def residual_norms(m, full, rhs, a, ca, b, cb, c, cc, d, cd):  # pragma: no cove
             res = np.nan
         sc = max(sc, abs(ca * a[g]), abs(cb * b[g]), abs(cc * c[g]), abs(cd * d[g]))
     return res, sc
+
+
+# ------------------------------------------------------------------------------ higher-order group
+# The group's code is chosen by the type of m.hdofs at compile time (2-D: a group, 1-D empty: none), so that
+# the kernels of a model without higher-order elements compile none of it (the group's functions cost ≈ 4 s
+# of cold compile time); a model with them has a CompiledModel type, and chunk entries, of its own. The
+# dispatching overloads are not inlined: inlined into the inlined scheme kernels they broke the compiled
+# Newton's convergence test (numba 0.68: every residual norm read 0).
+
+
+@njit(cache=True, error_model="numpy")
+def lagrange_mass_times(m, v, out):  # pragma: no cover
+    """out += M v [nd] of the higher-order group."""
+    hd, hm = m.hdofs, m.hmass
+    for e in range(hd.shape[0]):
+        nd = 3 * (hd[e, 12] + 1)
+        for a in range(nd):
+            t = 0.0
+            for b in range(nd):
+                t += hm[e, a, b] * v[hd[e, b]]
+            out[hd[e, a]] += t
+
+
+@njit(cache=True, error_model="numpy")
+def lagrange_dissipation(m, dstrain):  # pragma: no cover
+    """Σ_e Σ_g w_g J_g (EA ΔΓ₁² + GA ΔΓ₂² + EI Δκ²) of the higher-order group from the strain increments
+    dstrain [n_rows, 3] (J per unit α)."""
+    hd, hg = m.hdofs, m.hgauss
+    d = 0.0
+    for e in range(hd.shape[0]):
+        for g in range(hd[e, 12]):
+            r = hd[e, 13 + g]
+            gp = hg[e, g]
+            d += gp[0] * (
+                gp[4] * dstrain[r, 0] ** 2 + gp[5] * dstrain[r, 1] ** 2 + gp[6] * dstrain[r, 2] ** 2
+            )
+    return d
+
+
+def _has_group(m) -> bool:
+    """Whether the numba type of a CompiledModel has a higher-order group (m.hdofs 2-D)."""
+    return m.types[m.fields.index("hdofs")].ndim == 2
+
+
+def higher_order_beams(m, w, qa, qb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert):
+    """:func:`add_lagrange_beams`, or nothing on a model without higher-order elements (compiled code)."""
+    raise NotImplementedError("compiled code only")
+
+
+def higher_order_measures(m, q, v, res):
+    """:func:`lagrange_measures`, or zeros on a model without higher-order elements (compiled code)."""
+    raise NotImplementedError("compiled code only")
+
+
+def higher_order_mass_times(m, v, out):
+    """:func:`lagrange_mass_times`, or nothing on a model without higher-order elements (compiled code)."""
+    raise NotImplementedError("compiled code only")
+
+
+def higher_order_dissipation(m, dstrain):
+    """:func:`lagrange_dissipation`, or 0 on a model without higher-order elements (compiled code)."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(higher_order_beams)
+def _ol_beams(m, w, qa, qb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert):
+    def beams(m, w, qa, qb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert):
+        add_lagrange_beams(m, w, qa, qb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert)
+
+    def none(m, w, qa, qb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert):
+        return None
+
+    return beams if _has_group(m) else none
+
+
+@overload(higher_order_measures)
+def _ol_measures(m, q, v, res):
+    if _has_group(m):
+        return lambda m, q, v, res: lagrange_measures(m, q, v, res)
+    return lambda m, q, v, res: (0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@overload(higher_order_mass_times)
+def _ol_mass_times(m, v, out):
+    if _has_group(m):
+        return lambda m, v, out: lagrange_mass_times(m, v, out)
+    return lambda m, v, out: None
+
+
+@overload(higher_order_dissipation)
+def _ol_dissipation(m, dstrain):
+    if _has_group(m):
+        return lambda m, dstrain: lagrange_dissipation(m, dstrain)
+    return lambda m, dstrain: 0.0
