@@ -228,7 +228,7 @@ def simulate(
     file); a resume whose run differs in any of them raises ValueError naming what changed.
 
     Speed: a scheme with a compiled form (:meth:`Integrator.compiled`; every registry scheme's step on a
-    banded system of linear elements, springs, point masses and follower loads) runs in the
+    banded system of beam elements of order 1–3, springs, point masses and follower loads) runs in the
     compiled loop of :mod:`reissner.solvers.driver`, in chunks of up to 256 steps (fewer on large
     models: about 10 ms of work) per call, the records of saved steps computed there too; callbacks,
     records, checkpoints and stop requests then follow step by step as above. A step that fails in a

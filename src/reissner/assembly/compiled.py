@@ -18,10 +18,17 @@ dofs, ns springs, nn nodes, nl loads):
   time function in the factors the driver tabulates (after the nl of the table's loads);
 - node_dofs [nn, 3], q0 [nd] the reference configuration, is_rot [nd] 1 on rotation dofs;
 - floor [4]: (reach₀ (m), floor per reach (N/m), max mass row sum (kg), length scale ℓ (m)) of the
-  round-off floor of :meth:`Assembly.update_floor` / :meth:`Assembly.inertia_floor`.
+  round-off floor of :meth:`Assembly.update_floor` / :meth:`Assembly.inertia_floor`;
+- higher-order group (all Lagrange elements of order 2 and 3, nh of them, padded to order 3): hdofs
+  [nh, 16] and hgauss [nh, 3, 16] the tables of :mod:`reissner.elements.lagrange_numba`, hmass
+  [nh, 12, 12] consistent mass (kg, kg m²); in a model without them, three empty 1-D arrays (a type of
+  their own: the section "higher-order group" below);
+- row_seg [n_segments] the model segment of each element row: the element arrays (stress, strain
+  increments) have the linear elements' rows first, then one row per higher-order Gauss point (those of an
+  order-p element lie in its p segments, as :meth:`Assembly.resultants` reports them).
 
-Compiled paths apply to banded systems of linear (order 1) elements, springs, point masses and follower
-loads.
+Compiled paths apply to banded systems of beam elements of order 1–3, springs, point masses and
+follower loads.
 """
 
 from __future__ import annotations
@@ -31,7 +38,9 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from numba.extending import overload
 
+from reissner.elements.lagrange_numba import MAX_DOFS, lagrange_kernel, lagrange_tables
 from reissner.elements.linear_numba import element_kernel
 
 __all__ = [
@@ -71,12 +80,14 @@ class CompiledModel(NamedTuple):
     q0: np.ndarray
     is_rot: np.ndarray
     floor: np.ndarray
+    hdofs: np.ndarray
+    hgauss: np.ndarray
+    hmass: np.ndarray
+    row_seg: np.ndarray
 
 
 def compiled_reason(assembly) -> str | None:
     """Why ``assembly`` has no compiled model (a sentence), or None if it has one."""
-    if getattr(assembly, "has_higher_order", False):
-        return "higher-order elements take the vectorised path"
     if assembly.system.method != "banded":
         return f"the {assembly.system.method} linear system takes the vectorised path"
     return None
@@ -158,7 +169,44 @@ def _build(assembly) -> CompiledModel:
         floor=np.array(
             [assembly._reach0, assembly._floor_per_reach, assembly._mass_row_max, assembly.length_scale]
         ),
+        **_lagrange_arrays(assembly),
     )
+
+
+def _lagrange_arrays(assembly) -> dict:
+    """hdofs, hgauss, hmass and row_seg of the CompiledModel (module docstring) from the assembly's
+    higher-order groups."""
+    ne = assembly.elements.dofs.shape[0]
+    segs = [np.asarray(assembly.linear_segments, dtype=np.int64)]
+    if not assembly.groups:  # no group: a type of its own (the section "higher-order group" below)
+        z = np.zeros(0)
+        return dict(hdofs=np.zeros(0, dtype=np.int64), hgauss=z, hmass=z, row_seg=segs[0])
+    dofs, gauss, mass = [np.zeros((0, 16), dtype=np.int64)], [np.zeros((0, 3, 16))], [np.zeros((0, 12, 12))]
+    row = ne
+    for grp, gsegs, Me in zip(assembly.groups, assembly.group_segments, assembly.group_mass[1:], strict=True):
+        n, p = grp.n_elements, grp.order
+        g, d = lagrange_tables(grp, row + np.arange(n * p).reshape(n, p))
+        k = Me.shape[1]
+        M = np.zeros((n, MAX_DOFS, MAX_DOFS))
+        M[:, :k, :k] = Me
+        gauss.append(g)
+        dofs.append(d)
+        mass.append(M)
+        segs.append(np.asarray(gsegs, dtype=np.int64).ravel())
+        row += n * p
+    return dict(
+        hdofs=np.ascontiguousarray(np.concatenate(dofs)),
+        hgauss=np.ascontiguousarray(np.concatenate(gauss)),
+        hmass=np.ascontiguousarray(np.concatenate(mass)),
+        row_seg=np.ascontiguousarray(np.concatenate(segs)),
+    )
+
+
+def to_segments(m: CompiledModel, rows: np.ndarray) -> np.ndarray:
+    """An element array [n_rows, 3] in row order (module docstring) in model-segment order."""
+    out = np.empty_like(rows)
+    out[m.row_seg] = rows
+    return out
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -182,8 +230,8 @@ def round_off_floor(m, q, mass_coeff):  # pragma: no cover
 @njit(cache=True, error_model="numpy")
 def measures(m, q, v, res, out):  # pragma: no cover
     """Energies and momenta of the state (q, v) [nd]: out[0:6] = T, V, V_g (J), P_x, P_y (kg m/s), H about
-    the origin (kg m²/s); res [ne, 3] the material resultants (N, Q, M) at each element's Gauss point.
-    V includes the springs; V_g is measured from the reference configuration."""
+    the origin (kg m²/s); res [n_segments, 3] the material resultants (N, Q, M) at each segment's Gauss
+    point (in segment order). V includes the springs; V_g is measured from the reference configuration."""
     props, edofs, emass = m.props, m.edofs, m.emass
     T = 0.0
     V = 0.0
@@ -200,9 +248,10 @@ def measures(m, q, v, res, out):  # pragma: no cover
         c, s = np.cos(thg), np.sin(thg)
         g0 = (c * rpx + s * rpy) - props[e, 2]
         g1 = (-s * rpx + c * rpy) - props[e, 3]
-        res[e, 0] = EA * g0
-        res[e, 1] = GA * g1
-        res[e, 2] = EI * kappa
+        r = m.row_seg[e]
+        res[r, 0] = EA * g0
+        res[r, 1] = GA * g1
+        res[r, 2] = EI * kappa
         V += 0.5 * L * (EA * g0**2 + GA * g1**2 + EI * kappa**2)
         for a in range(6):
             s_ = 0.0
@@ -220,6 +269,12 @@ def measures(m, q, v, res, out):  # pragma: no cover
             px += sx
             py += sy
             H += q[d[3 * a]] * sy - q[d[3 * a + 1]] * sx + sr
+    hv, hT, hpx, hpy, hH = higher_order_measures(m, q, v, res)
+    V += hv
+    T += hT
+    px += hpx
+    py += hpy
+    H += hH
     for g in range(q.shape[0]):
         T += m.pmass[g] * v[g] * v[g]
     nd_ = m.node_dofs
@@ -245,6 +300,58 @@ def measures(m, q, v, res, out):  # pragma: no cover
     out[5] = H
 
 
+@njit(cache=True, error_model="numpy")
+def lagrange_measures(m, q, v, res):  # pragma: no cover
+    """The higher-order group's part of :func:`measures`: (V (J), vᵀMv (2 J), P_x, P_y (kg m/s), H about the
+    origin (kg m²/s)); its resultants into res [n_segments, 3]."""
+    hd, hg, hm = m.hdofs, m.hgauss, m.hmass
+    V = 0.0
+    T = 0.0
+    px = 0.0
+    py = 0.0
+    H = 0.0
+    for e in range(hd.shape[0]):
+        p = hd[e, 12]
+        n = p + 1
+        for g in range(p):
+            gp = hg[e, g]
+            rpx = 0.0
+            rpy = 0.0
+            th = 0.0
+            kappa = 0.0
+            for a in range(n):
+                rpx += gp[12 + a] * q[hd[e, 3 * a]]
+                rpy += gp[12 + a] * q[hd[e, 3 * a + 1]]
+                th += gp[8 + a] * q[hd[e, 3 * a + 2]]
+                kappa += gp[12 + a] * q[hd[e, 3 * a + 2]]
+            th += gp[1]
+            c, s = np.cos(th), np.sin(th)
+            g0 = (c * rpx + s * rpy) - gp[2]
+            g1 = (-s * rpx + c * rpy) - gp[3]
+            r = m.row_seg[hd[e, 13 + g]]
+            res[r, 0] = gp[4] * g0
+            res[r, 1] = gp[5] * g1
+            res[r, 2] = gp[6] * kappa
+            V += 0.5 * gp[0] * (gp[4] * g0**2 + gp[5] * g1**2 + gp[6] * kappa**2)
+        for a in range(3 * n):
+            t = 0.0
+            for b in range(3 * n):
+                t += hm[e, a, b] * v[hd[e, b]]
+            T += v[hd[e, a]] * t
+        for a in range(n):  # translational and rotational blocks of the consistent mass
+            sx = 0.0
+            sy = 0.0
+            sr = 0.0
+            for b in range(n):
+                sx += hm[e, 3 * a, 3 * b] * v[hd[e, 3 * b]]
+                sy += hm[e, 3 * a, 3 * b] * v[hd[e, 3 * b + 1]]
+                sr += hm[e, 3 * a + 2, 3 * b + 2] * v[hd[e, 3 * b + 2]]
+            px += sx
+            py += sy
+            H += q[hd[e, 3 * a]] * sy - q[hd[e, 3 * a + 1]] * sx + sr
+    return V, T, px, py, H
+
+
 # ------------------------------------------------------------------------------------------- assembly
 # The pieces every scheme's residual is made of, written into the band storage of the Newton matrix
 # (LAPACK layout: A[i, j] at ab[j, 2b + i − j], rows 0 … b−1 the pivoting fill-in).
@@ -267,10 +374,11 @@ def begin_matrix(m, ab, mass_coeff):  # pragma: no cover
 def add_beams(
     m, w, qa, qb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
 ):  # pragma: no cover
-    """The beam group's algorithmic force f(qa, qb; α) [nd] added to fint; if inert, its consistent-mass
+    """The beam groups' algorithmic force f(qa, qb; α) [nd] added to fint; if inert, their consistent-mass
     product M dv added to inertia; if need, ``kscale · (∂f/∂qb + s ∂f/∂qa) + mass_coeff · M`` added to the
-    band storage w.ab; stress, dstrain [ne, 3] the element outputs of
-    :func:`~reissner.elements.linear_numba.element_kernel`."""
+    band storage w.ab; stress, dstrain [n_rows, 3] the element outputs of
+    :func:`~reissner.elements.linear_numba.element_kernel` (rows of the linear elements) and of
+    :func:`add_lagrange_beams` (the higher-order Gauss points' rows)."""
     edofs, emass = m.edofs, m.emass
     ab = w.ab
     xa, xb, fe, Ke = w.r6[0], w.r6[1], w.r6[2], w.Ke
@@ -290,6 +398,41 @@ def add_beams(
                 inertia[g] += t
         if need:
             add_element_matrix(m, ab, e, Ke, kscale, mass_coeff)
+    higher_order_beams(
+        m, w, qa, qb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def add_lagrange_beams(
+    m, w, qa, qb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
+):  # pragma: no cover
+    """:func:`add_beams` for the higher-order group (called by it): the force of
+    :func:`~reissner.elements.lagrange_numba.lagrange_kernel` added to fint, M dv to inertia (if inert),
+    ``kscale · (∂f/∂qb + s ∂f/∂qa) + mass_coeff · M`` to the band storage (if need); the Gauss points'
+    outputs in their rows of stress, dstrain. w.Kb[0] holds the element tangent."""
+    hd, hm, band_of = m.hdofs, m.hmass, m.band_of
+    ab = w.ab
+    Ke = w.Kb[0]
+    kv = 2 * m.band[0]
+    for e in range(hd.shape[0]):
+        lagrange_kernel(m.hgauss, hd, e, qa, qb, alpha, s, need, fint, Ke, stress, dstrain)
+        nd = 3 * (hd[e, 12] + 1)
+        if inert:
+            for a in range(nd):
+                t = 0.0
+                for b in range(nd):
+                    t += hm[e, a, b] * dv[hd[e, b]]
+                inertia[hd[e, a]] += t
+        if need:
+            for b in range(nd):
+                col = band_of[hd[e, b]]
+                if col < 0:
+                    continue
+                for a in range(nd):
+                    row = band_of[hd[e, a]]
+                    if row >= 0:
+                        ab[col, kv + row - col] += kscale * Ke[a, b] + mass_coeff * hm[e, a, b]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -320,12 +463,13 @@ def mass_times(m, v, out):  # pragma: no cover
             for b in range(6):
                 t += emass[e, a, b] * v[edofs[e, b]]
             out[edofs[e, a]] += t
+    higher_order_mass_times(m, v, out)
 
 
 @njit(cache=True, error_model="numpy")
 def internal_force(m, w, q, out, stress):  # pragma: no cover
-    """out = f_int(q) [nd] of the beams and springs (static force); stress [ne, 3] the resultants (row 4
-    of w.el takes the unused strain increments)."""
+    """out = f_int(q) [nd] of the beams and springs (static force); stress [n_rows, 3] the resultants
+    (row 4 of w.el takes the unused strain increments)."""
     for g in range(q.shape[0]):
         out[g] = 0.0
     no = q.shape[0] < 0  # a runtime False: literal flags would compile add_beams once more
@@ -367,14 +511,16 @@ def add_springs(m, ab, qa, qb, wb, wa, tw, fint, need):  # pragma: no cover
 
 @njit(cache=True, error_model="numpy", inline="always")
 def strain_dissipation(m, qa, qb, dstrain):  # pragma: no cover
-    """Σ_e L_e (EA ΔΓ₁² + GA ΔΓ₂² + EI Δκ²) from the strain increments dstrain [ne, 3], plus the springs'
-    Δuᵀ K Δu between qa and qb (J per unit α)."""
+    """Σ_e L_e (EA ΔΓ₁² + GA ΔΓ₂² + EI Δκ²) from the strain increments dstrain [n_rows, 3] (and its
+    Gauss-point sum Σ_g w_g J_g (…) over the higher-order elements), plus the springs' Δuᵀ K Δu between qa
+    and qb (J per unit α)."""
     p = m.props
     d = 0.0
     for e in range(p.shape[0]):
         d += p[e, 0] * (
             p[e, 4] * dstrain[e, 0] ** 2 + p[e, 5] * dstrain[e, 1] ** 2 + p[e, 6] * dstrain[e, 2] ** 2
         )
+    d += higher_order_dissipation(m, dstrain)
     for k in range(m.sdofs.shape[0]):
         g0, g1 = m.sdofs[k, 0], m.sdofs[k, 1]
         du = (qb[g0] - m.sref[k, 0]) - (qa[g0] - m.sref[k, 0])
@@ -441,3 +587,97 @@ def add_follower(m, ab, kv, rows, cols, qa, qb, wt, cayley, factor, tw, fac, loa
                 ab[col, kv + rx - col] += t * Fy
             if ry >= 0:
                 ab[col, kv + ry - col] -= t * Fx
+
+
+# ------------------------------------------------------------------------------ higher-order group
+# The group's code is chosen by the type of m.hdofs at compile time (2-D: a group, 1-D empty: none), so that
+# the kernels of a model without higher-order elements compile none of it (the group's functions cost ≈ 4 s
+# of cold compile time); a model with them has a CompiledModel type, and chunk entries, of its own. The
+# dispatching overloads are not inlined: inlined into the inlined scheme kernels they broke the compiled
+# Newton's convergence test (numba 0.68: every residual norm read 0).
+
+
+@njit(cache=True, error_model="numpy")
+def lagrange_mass_times(m, v, out):  # pragma: no cover
+    """out += M v [nd] of the higher-order group."""
+    hd, hm = m.hdofs, m.hmass
+    for e in range(hd.shape[0]):
+        nd = 3 * (hd[e, 12] + 1)
+        for a in range(nd):
+            t = 0.0
+            for b in range(nd):
+                t += hm[e, a, b] * v[hd[e, b]]
+            out[hd[e, a]] += t
+
+
+@njit(cache=True, error_model="numpy")
+def lagrange_dissipation(m, dstrain):  # pragma: no cover
+    """Σ_e Σ_g w_g J_g (EA ΔΓ₁² + GA ΔΓ₂² + EI Δκ²) of the higher-order group from the strain increments
+    dstrain [n_rows, 3] (J per unit α)."""
+    hd, hg = m.hdofs, m.hgauss
+    d = 0.0
+    for e in range(hd.shape[0]):
+        for g in range(hd[e, 12]):
+            r = hd[e, 13 + g]
+            gp = hg[e, g]
+            d += gp[0] * (
+                gp[4] * dstrain[r, 0] ** 2 + gp[5] * dstrain[r, 1] ** 2 + gp[6] * dstrain[r, 2] ** 2
+            )
+    return d
+
+
+def _has_group(m) -> bool:
+    """Whether the numba type of a CompiledModel has a higher-order group (m.hdofs 2-D)."""
+    return m.types[m.fields.index("hdofs")].ndim == 2
+
+
+def higher_order_beams(m, w, qa, qb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert):
+    """:func:`add_lagrange_beams`, or nothing on a model without higher-order elements (compiled code)."""
+    raise NotImplementedError("compiled code only")
+
+
+def higher_order_measures(m, q, v, res):
+    """:func:`lagrange_measures`, or zeros on a model without higher-order elements (compiled code)."""
+    raise NotImplementedError("compiled code only")
+
+
+def higher_order_mass_times(m, v, out):
+    """:func:`lagrange_mass_times`, or nothing on a model without higher-order elements (compiled code)."""
+    raise NotImplementedError("compiled code only")
+
+
+def higher_order_dissipation(m, dstrain):
+    """:func:`lagrange_dissipation`, or 0 on a model without higher-order elements (compiled code)."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(higher_order_beams)
+def _ol_beams(m, w, qa, qb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert):
+    def beams(m, w, qa, qb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert):
+        add_lagrange_beams(m, w, qa, qb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert)
+
+    def none(m, w, qa, qb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert):
+        return None
+
+    return beams if _has_group(m) else none
+
+
+@overload(higher_order_measures)
+def _ol_measures(m, q, v, res):
+    if _has_group(m):
+        return lambda m, q, v, res: lagrange_measures(m, q, v, res)
+    return lambda m, q, v, res: (0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@overload(higher_order_mass_times)
+def _ol_mass_times(m, v, out):
+    if _has_group(m):
+        return lambda m, v, out: lagrange_mass_times(m, v, out)
+    return lambda m, v, out: None
+
+
+@overload(higher_order_dissipation)
+def _ol_dissipation(m, dstrain):
+    if _has_group(m):
+        return lambda m, dstrain: lagrange_dissipation(m, dstrain)
+    return lambda m, dstrain: 0.0

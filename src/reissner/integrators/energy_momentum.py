@@ -188,6 +188,12 @@ class EnergyMomentum(Integrator):
     def kernel_parameters(self) -> tuple:
         return ()
 
+    def compiled(self, assembly: Assembly):
+        """The compiled form (:meth:`Integrator.compiled`); refuses higher-order elements (:meth:`init`)."""
+        if getattr(assembly, "has_higher_order", False):  # the kernels take 2-node elements only
+            assembly.require_linear_elements("energy-momentum")
+        return super().compiled(assembly)
+
     def init(self, assembly: Assembly, state: State) -> State:
         """Refuses higher-order elements (the scheme is derived for the 2-node element)."""
         assembly.require_linear_elements("energy-momentum")
