@@ -160,7 +160,7 @@ def _lagrange_arrays(assembly) -> dict:
     if not assembly.groups:  # no group: a type of its own (the section "higher-order group" below)
         z = np.zeros(0)
         return dict(hdofs=np.zeros(0, dtype=np.int64), hgauss=z, hmass=z, row_seg=segs[0])
-    dofs, gauss, mass = [np.zeros((0, 16), dtype=np.int64)], [np.zeros((0, 3, 16))], [np.zeros((0, 12, 12))]
+    dofs, gauss, mass = [], [], []
     row = ne
     for grp, gsegs, Me in zip(assembly.groups, assembly.group_segments, assembly.group_mass[1:], strict=True):
         n, p = grp.n_elements, grp.order
