@@ -9,7 +9,6 @@ from reissner.elements.energy_decaying2_numba import (
     ed2_dissipation,
     ed2_element_block,
     ed2_element_kernel,
-    ed2_scratch,
 )
 from reissner.elements.linear import strain_energy
 from reissner.elements.linear_numba import algorithmic_force_compiled, element_properties
@@ -89,7 +88,7 @@ def test_element_kernel_writes_the_requested_rows(rng):
     got_fa, got_fb, got_K = np.zeros((4, 6)), np.zeros((4, 6)), np.zeros((4, 12, 12))
     got_sa, got_sb, got_dS = (np.zeros((5, 3)) for _ in range(3))
     args = (props, e, rows(qn), rows(qa), rows(qb), i, 0.05, True, got_fa, got_fb, got_K)
-    ed2_element_kernel(*args, got_sa, got_sb, got_dS, o, *ed2_scratch())
+    ed2_element_kernel(*args, got_sa, got_sb, got_dS, o)
     np.testing.assert_array_equal(got_fa[o], fa[e])
     np.testing.assert_array_equal(got_fb[o], fb[e])
     np.testing.assert_array_equal(got_K[o], K[e])
@@ -169,12 +168,16 @@ def test_alpha_zero_is_the_ec_element_kernel_of_each_half_step(rng):
     ec_a = algorithmic_force_compiled(props, qn, qa, 0.0, 0.0)
     ec_b = algorithmic_force_compiled(props, qa, qb, 0.0, 0.0)
     ec_b1 = algorithmic_force_compiled(props, qa, qb, 0.0, 1.0)  # ∂/∂q_a + ∂/∂q_b
-    np.testing.assert_array_equal(fa, ec_a.force)
-    np.testing.assert_array_equal(fb, ec_b.force)
-    np.testing.assert_array_equal(sa, ec_a.stress)
-    np.testing.assert_array_equal(sb, ec_b.stress)
-    np.testing.assert_array_equal(K[:, :6, :6], ec_a.tangent)
-    np.testing.assert_array_equal(K[:, 6:, 6:], ec_b.tangent)
+    # to round-off: the ED2 kernel takes cos, sin θ_m from the addition theorem, the EC kernel directly
+    for got, want in (
+        (fa, ec_a.force),
+        (fb, ec_b.force),
+        (sa, ec_a.stress),
+        (sb, ec_b.stress),
+        (K[:, :6, :6], ec_a.tangent),
+        (K[:, 6:, 6:], ec_b.tangent),
+    ):
+        assert relative_error(got, want) <= 1e-13
     assert not K[:, :6, 6:].any()
     assert relative_error(K[:, 6:, :6], ec_b1.tangent - ec_b.tangent) <= 1e-12
 

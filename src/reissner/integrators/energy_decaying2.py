@@ -50,8 +50,7 @@ __all__ = ["EnergyDecaying2"]
 # AUX, AUX2 v_a − v_n, v_b − v_a; INERTIA, INERTIA2 M(v_a − v_n)/h_s, M(v_b − v_a)/h_s; FINT, FINT2 the
 # stage forces F_a, F_b; FULL, FULL2 the stage residuals R_a, R_b (all dofs); AUX3, AUX4 ε and M ε (finish).
 # Element arrays: STRESS, STRESS_N the stage resultants σ_a, σ_b, DSTRAIN δS, STRESS2 ½(σ_a + σ_b). Scratch:
-# r6[0:3] the element's (q_n, q_a, q_b), r6[3:5] its (f_a, f_b), r6[5:7] the EC kernel's rows, r7[0] the
-# shifted property row, r3[0] the EC strain increments, Ke the b-stage EC tangents, Kb the 12×12 block.
+# r6[0:3] the element's (q_n, q_a, q_b), r6[3:5] its (f_a, f_b), Kb the 12×12 block.
 # c[6] the load scale max(|f₁|, |f₂|) over the free dofs.
 
 
@@ -141,8 +140,7 @@ def evaluate_ed2(m, w, s, c, need):  # pragma: no cover
                 ab[ia, kv + ib - ia] += cba * p
                 ab[ib, kv] += cbb * p
     xn, xa, xb, fa, fb = w.r6[0], w.r6[1], w.r6[2], w.r6[3], w.r6[4]
-    fs = w.r6[5:7].reshape((2, 6))
-    ps, ds, Ks, K = w.r7[0], w.r3[0], w.Ke, w.Kb
+    K = w.Kb
     sig_a, sig_b, dS = w.el[STRESS], w.el[STRESS_N], w.el[DSTRAIN]
     z = edofs.shape[0] * 0  # row 0 of the scratch as a runtime int: a literal 0 compiles the kernel once more
     for e in range(edofs.shape[0]):
@@ -152,9 +150,7 @@ def evaluate_ed2(m, w, s, c, need):  # pragma: no cover
             xn[0, k] = qn[g]
             xa[0, k] = qa[g]
             xb[0, k] = qb[g]
-        ed2_element_kernel(
-            m.props, e, xn, xa, xb, z, alpha, need, fa, fb, K, sig_a, sig_b, dS, z, ps, fs, ds, Ks
-        )
+        ed2_element_kernel(m.props, e, xn, xa, xb, z, alpha, need, fa, fb, K, sig_a, sig_b, dS, z)
         for k in range(6):
             g = d[k]
             fa_[g] += fa[0, k]
@@ -168,21 +164,26 @@ def evaluate_ed2(m, w, s, c, need):  # pragma: no cover
             ina[g] += ta
             inb[g] += tb
         if need:
-            for lc in range(12):
-                jc = lc // 6
-                col = rows[jc, d[lc - 6 * jc]]
-                if col < 0:
-                    continue
-                for lr in range(12):
-                    jr = lr // 6
-                    row = rows[jr, d[lr - 6 * jr]]
-                    if row < 0:
+            # the element's 12 x-rows (q_a then q_b of its dofs), looked up once
+            ra, rb = rows[0], rows[1]
+            x12 = (
+                ra[d[0]], ra[d[1]], ra[d[2]], ra[d[3]], ra[d[4]], ra[d[5]],
+                rb[d[0]], rb[d[1]], rb[d[2]], rb[d[3]], rb[d[4]], rb[d[5]],
+            )  # fmt: skip
+            for jc in range(2):
+                for j in range(6):
+                    col = x12[6 * jc + j]
+                    if col < 0:
                         continue
-                    if jr == 0:
-                        cm = caa if jc == 0 else cab
-                    else:
-                        cm = cba if jc == 0 else cbb
-                    ab[col, kv + row - col] += K[0, lr, lc] + cm * emass[e, lr - 6 * jr, lc - 6 * jc]
+                    for jr in range(2):
+                        if jr == 0:
+                            cm = caa if jc == 0 else cab
+                        else:
+                            cm = cba if jc == 0 else cbb
+                        for k in range(6):
+                            row = x12[6 * jr + k]
+                            if row >= 0:
+                                ab[col, kv + row - col] += K[0, 6 * jr + k, 6 * jc + j] + cm * emass[e, k, j]
     add_springs_ed2(m, ab, rows, kv, qn, qa, qb, alpha, fa_, fb_, need)
     for g in range(qn.shape[0]):
         ina[g] = ina[g] / hs
@@ -330,8 +331,11 @@ class EnergyDecaying2(Integrator):
     Linear momentum is exact, angular momentum is not (inherited from EC). Springs take the same stage
     forces with their second difference δu (:func:`~reissner.elements.spring.ed2_spring_force`); their
     α δuᵀKδu is part of D_α.
-    Cost: one coupled 2n solve per step; in the compiled loop (kernels at the top of this module) 2.0×,
-    3.4× and 4.4× an EC step at 10, 100 and 1 000 elements (flying beam, Δt = 0.01).
+    Cost: one coupled 2n solve per step, whose half bandwidth is 11 (EC's: 5; an element couples 12
+    unknowns), so that its banded LU alone costs about 6× EC's at 1 000 elements. In the compiled loop
+    (kernels at the top of this module), P1 (flying beam, Δt = 0.01, rtol 1e-10), CPU time per step on the
+    2-core development machine under load: 57–61 µs at 10 elements (EC 21–24 µs, 2.5–2.8×) and 6.1–6.3 ms
+    at 1 000 elements (EC 1.7–1.8 ms, 3.5–3.7×).
     """
 
     name = "energy-decaying-2"
