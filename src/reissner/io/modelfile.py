@@ -16,6 +16,7 @@ import hashlib
 import logging
 import math
 import re
+import shutil
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,7 +29,16 @@ from reissner.io import schema as S
 from reissner.io.errors import ModelFileError
 from reissner.model import DOF_NAMES, TIME_FUNCTIONS, Model, Section, TimeFunction
 
-__all__ = ["ModelFile", "AnalysisSettings", "OutputSettings", "load_model", "parse_model"]
+__all__ = [
+    "ModelFile",
+    "AnalysisSettings",
+    "OutputSettings",
+    "RunEstimate",
+    "load_model",
+    "parse_model",
+    "estimate_run",
+    "resource_issues",
+]
 
 log = logging.getLogger(__name__)
 
@@ -139,6 +149,132 @@ class ModelFile:
     spec: S.ModelSpec = field(repr=False)
 
 
+@dataclass(frozen=True)
+class RunEstimate:
+    """What running a model file takes, estimated before it starts (within a factor of about two):
+    ``n_steps`` steps (load steps, path steps), ``n_saved`` stored steps, ``memory_bytes`` the peak memory
+    of the process when the records are streamed to the results file and not kept (bytes),
+    ``output_bytes`` the size of ``results.nc`` (bytes), ``seconds`` the wall time (s)."""
+
+    n_steps: int
+    n_saved: int
+    memory_bytes: float
+    output_bytes: float
+    seconds: float
+
+    def describe(self) -> str:
+        """``"1000 steps (1001 stored); about 250 MB of memory, 1.2 MB of results, 0.05 s"``."""
+        return (
+            f"{self.n_steps} steps ({self.n_saved} stored); about {_size(self.memory_bytes)} of memory, "
+            f"{_size(self.output_bytes)} of results, {_duration(self.seconds)}"
+        )
+
+
+#: The estimate's constants, measured with the compiled step on one core: the process with numpy, scipy
+#: and numba loaded (bytes), the model, its assembly and solver per dof (bytes), a step (s) per dof and
+#: its fixed cost; a static step takes about ten Newton iterations with a factorization each.
+_BASE_BYTES, _BYTES_PER_DOF = 250e6, 1600.0
+_SECONDS_PER_DOF_STEP, _SECONDS_PER_STEP = 3e-6, 3e-5
+_STATIC_STEP_FACTOR = 10.0
+
+
+def estimate_run(model_file: ModelFile) -> RunEstimate:
+    """Estimate steps, memory, results size and wall time of running ``model_file`` (what ``reissner run``
+    does: records streamed to ``results.nc``; a static analysis keeps its steps in memory too)."""
+    m, a = model_file.model, model_file.analysis
+    nn, ne, ndofs = m.n_nodes, m.n_elements, m.n_dofs
+    record = 8.0 * (6 * nn + 3 * ne + 16) + 4
+    if a.kind == "dynamic":
+        n_steps = max(1, math.ceil(a.t_end / a.dt - 1e-9))
+        n_saved = n_steps // a.save_every + 1 + (n_steps % a.save_every > 0)  # step 0 and the last
+        kept, factor = 0, 1.0
+    else:
+        n_steps = int(a.path.get("max_steps", 200)) if a.kind == "static-arclength" else int(a.n_steps)
+        n_saved = n_steps + 1
+        kept, factor = n_saved * 8.0 * (6 * nn + 3 * ne + 4), _STATIC_STEP_FACTOR
+    seconds = factor * n_steps * (_SECONDS_PER_STEP + _SECONDS_PER_DOF_STEP * ndofs)
+    memory = _BASE_BYTES + _BYTES_PER_DOF * ndofs + kept
+    return RunEstimate(n_steps, n_saved, memory, n_saved * record, seconds)
+
+
+#: A run estimated to take longer than this (s) is refused unless allowed explicitly.
+MAX_RUN_SECONDS = 7 * 86400.0
+
+
+def resource_issues(estimate: RunEstimate, out_dir: str | Path | None = None) -> list[tuple[str, str]]:
+    """``(key_path, message)`` for each resource a run cannot fit: more memory than is available, a results
+    file larger than the free space where ``out_dir`` is (None: not checked), longer than
+    :data:`MAX_RUN_SECONDS`. Empty when it fits."""
+    issues = []
+    available = available_memory()
+    if available is not None and estimate.memory_bytes > available:
+        issues.append(
+            (
+                "members",
+                f"the model needs about {_size(estimate.memory_bytes)} of memory, "
+                f"{_size(available)} is available; use fewer elements",
+            )
+        )
+    if out_dir is not None:
+        where = Path(out_dir).absolute()
+        while not where.exists() and where != where.parent:
+            where = where.parent
+        try:
+            free = shutil.disk_usage(where).free
+        except OSError:
+            free = None
+        if free is not None and estimate.output_bytes > free:
+            issues.append(
+                (
+                    "analysis.save_every",
+                    f"the results take about {_size(estimate.output_bytes)} ({estimate.n_saved} stored "
+                    f"steps), {_size(free)} is free in {where}; raise save_every",
+                )
+            )
+    if estimate.seconds > MAX_RUN_SECONDS:
+        issues.append(
+            (
+                "analysis.t_end",
+                f"the run takes about {_duration(estimate.seconds)} ({estimate.n_steps} steps), more than "
+                f"{_duration(MAX_RUN_SECONDS)}; raise dt or lower t_end",
+            )
+        )
+    return issues
+
+
+def available_memory() -> float | None:
+    """Bytes of memory available to this process (MemAvailable, capped by a cgroup limit), None if
+    unknown."""
+    values = []
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    values.append(float(line.split()[1]) * 1024)
+    except (OSError, ValueError, IndexError):
+        pass
+    for name in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
+        try:
+            values.append(float(Path(name).read_text().split()[0]))
+        except (OSError, ValueError, IndexError):
+            pass
+    return min(values) if values else None
+
+
+def _size(n: float) -> str:
+    for unit, scale in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= scale:
+            return f"{n / scale:.3g} {unit}"
+    return f"{n:.0f} B"
+
+
+def _duration(s: float) -> str:
+    for unit, scale in (("years", 3.156e7), ("days", 86400.0), ("h", 3600.0), ("min", 60.0)):
+        if s >= scale:
+            return f"{s / scale:.3g} {unit}"
+    return f"{s:.2g} s"
+
+
 # ============================================================================================ entry points
 def load_model(path: str | Path, *, overrides: dict[str, Any] | None = None) -> ModelFile:
     """Read, validate and build the model file at ``path``.
@@ -150,6 +286,12 @@ def load_model(path: str | Path, *, overrides: dict[str, Any] | None = None) -> 
     """
     path = Path(path)
     try:
+        size = path.stat().st_size if path.is_file() else 0
+        if size > MAX_FILE_BYTES:
+            raise ModelFileError(
+                str(path),
+                [("", f"is {size / 1e6:.0f} MB; model files are limited to {MAX_FILE_BYTES / 1e6:.0f} MB")],
+            )
         data = path.read_bytes()
     except FileNotFoundError:
         raise ModelFileError(str(path), [("", "no such file")]) from None
@@ -178,6 +320,15 @@ def parse_model(
         raise ModelFileError(
             source, [("", f"is not valid TOML: {exc}{_quote_line(text, str(exc))}")]
         ) from None
+    except RecursionError:  # the parser recurses once per level of nested arrays and inline tables
+        raise ModelFileError(
+            source, [("", f"nests arrays or tables too deeply (at most {MAX_DEPTH} levels)")]
+        ) from None
+    where = _too_deep(raw)
+    if where is not None:
+        raise ModelFileError(
+            source, [(where, f"nests arrays or tables too deeply (at most {MAX_DEPTH} levels)")]
+        )
     overrides = dict(overrides or {})
     if overrides:
         raw = _apply_overrides(raw, overrides)
@@ -199,6 +350,30 @@ def parse_model(
         "read model %r from %s: %d nodes, %d elements", model.name, source, model.n_nodes, model.n_elements
     )
     return ModelFile(model, analysis, output, source, digest, text, spec)
+
+
+#: A model file holds at most this many bytes, and arrays and tables nest at most this deep.
+MAX_FILE_BYTES = 64_000_000
+MAX_DEPTH = 16
+
+_TINY = float(np.finfo(float).tiny)
+
+
+def _too_deep(raw: dict) -> str | None:
+    """The key path of the first value nested deeper than :data:`MAX_DEPTH`, or None (iterative, so that
+    no depth can overflow the stack)."""
+    stack: list[tuple[Any, str, int]] = [(raw, "", 0)]
+    while stack:
+        value, path, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            return path
+        if isinstance(value, dict):
+            stack.extend((v, _join(path, str(k)), depth + 1) for k, v in value.items())
+        elif isinstance(value, list):
+            stack.extend(
+                (v, f"{path}[{i}]", depth + 1) for i, v in enumerate(value) if isinstance(v, list | dict)
+            )
+    return None
 
 
 def _quote_line(text: str, message: str) -> str:
@@ -309,7 +484,8 @@ def format_error(err: dict) -> tuple[str, str]:
     }
     if kind in bounds:
         op, key = bounds[kind]
-        return path, f"must be {op} {ctx[key]:g}, got {shown}"
+        bound = ctx[key] if isinstance(ctx[key], int) else f"{ctx[key]:g}"
+        return path, f"must be {op} {bound}, got {shown}"
     if kind == "finite_number":
         return path, f"must be a finite number, got {shown}"
     if kind in ("too_short", "too_long"):
@@ -360,8 +536,14 @@ def format_error(err: dict) -> tuple[str, str]:
 
 
 # ================================================================================================ builder
+#: A problem's message is cut to this many characters (a library message may quote a whole array).
+MAX_MESSAGE_CHARS = 400
+
+
 class _BuildError(Exception):
     def __init__(self, path: str, message: str):
+        if len(message) > MAX_MESSAGE_CHARS:
+            message = message[: MAX_MESSAGE_CHARS - 1] + "…"
         super().__init__(f"{path} {message}")
         self.path, self.message = path, message
 
@@ -519,6 +701,11 @@ class _Builder:
             for j in range(i):
                 if self.member_names[j] == name:
                     raise _BuildError(f"members[{i}].name", f"{name!r} is already the name of members[{j}]")
+        total = sum(
+            getattr(ms, "n_elements", None) or len(getattr(ms, "points", ())) - 1 for ms in spec.members
+        )
+        if total > S.MAX_ELEMENTS:
+            raise _BuildError("members", f"must have at most {S.MAX_ELEMENTS} elements in all, got {total}")
         for i, mspec in enumerate(spec.members):
             self._add_member(i, mspec)
         connected = set(m.connectivity.ravel().tolist())
@@ -679,7 +866,7 @@ class _Builder:
             key = {"straight": end, "polyline": "points", "arc": f"{end}_node"}[ms.kind]
             raise _BuildError(
                 f"{path}.{end}_hinge",
-                f"needs {path}.{key} to be a node reference (such as \"link.end\"): a hinge joins this "
+                f'needs {path}.{key} to be a node reference (such as "link.end"): a hinge joins this '
                 "member to an existing node",
             )
         return self.model.add_hinge(node)
@@ -754,6 +941,15 @@ class _Builder:
             if path == "analysis" and len(params) == 1:
                 path = f"analysis.{next(iter(params))}"
             raise _BuildError(path, message) from None
+        if a.dt * a.dt < _TINY:  # the schemes divide by dt²: 1/dt² must be a finite number
+            raise _BuildError("analysis.dt", f"must be >= 1.5e-154 s (dt² must not underflow), got {a.dt}")
+        steps = a.t_end / a.dt
+        if steps > S.MAX_STEPS:
+            raise _BuildError(
+                "analysis.t_end",
+                f"must be at most {S.MAX_STEPS} steps of dt = {a.dt:g} s (the results file counts steps in "
+                f"32 bits), got t_end = {a.t_end:g} s = {steps:.3g} steps; raise dt or lower t_end",
+            )
         return AnalysisSettings(
             kind="dynamic",
             integrator=name,

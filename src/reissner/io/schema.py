@@ -19,10 +19,18 @@ from pydantic_core import PydanticCustomError
 from reissner.integrators import parameter_names
 from reissner.model.timefunctions import TIME_FUNCTIONS
 
-__all__ = ["ModelSpec", "SCHEMA_VERSION", "NAME_PATTERN"]
+__all__ = ["ModelSpec", "SCHEMA_VERSION", "NAME_PATTERN", "MAX_STEPS", "MAX_ELEMENTS", "MAX_TABLE_ENTRIES"]
 
 #: Version of the model-file format (the optional top-level key ``format_version``).
 SCHEMA_VERSION = 1
+
+#: Upper bounds of counts and sizes, what no run can hold (what this machine can hold is estimated by
+#: :func:`reissner.io.modelfile.estimate_run`): steps and stored steps are counted by the results file's
+#: 32-bit ``step`` variable; a million elements take about 5 GB before the first step.
+MAX_STEPS = 2**31 - 1
+MAX_ELEMENTS = 1_000_000
+#: Entries of one array of numbers (a table time function's ``times`` and ``values``).
+MAX_TABLE_ENTRIES = 1_000_000
 
 #: Names of sections, members, named nodes and time functions: letters, digits, ``_`` and ``-``.
 NAME_PATTERN = r"^[A-Za-z_][A-Za-z0-9_\-]*$"
@@ -56,7 +64,8 @@ class Strict(BaseModel):
 
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
-Count = Annotated[int, Field(ge=1)]
+Count = Annotated[int, Field(ge=1, le=MAX_STEPS)]
+Elements = Annotated[int, Field(ge=1, le=MAX_ELEMENTS)]
 Name = Annotated[str, Field(pattern=NAME_PATTERN)]
 Point = Annotated[list[float], Field(min_length=2, max_length=2)]
 
@@ -171,7 +180,10 @@ def _time_function_model(kind: str, cls: type) -> type[Strict]:
     fields: dict[str, Any] = {"kind": (Literal[kind], ...)}
     for f in dataclasses.fields(cls):
         if isinstance(f.default, tuple):
-            fields[f.name] = (Annotated[list[float], Field(min_length=1)], list(f.default))
+            fields[f.name] = (
+                Annotated[list[float], Field(min_length=1, max_length=MAX_TABLE_ENTRIES)],
+                list(f.default),
+            )
         else:
             fields[f.name] = (float, f.default)
     return create_model(f"TimeFunction_{kind}", __base__=Strict, **fields)
@@ -237,7 +249,7 @@ class StraightMember(Strict):
     name: Name | None = None
     start: PointOrRef
     end: PointOrRef
-    n_elements: Count
+    n_elements: Elements
     section: SectionRef
     order: Literal[1, 2, 3] = 1
     start_hinge: bool = False
@@ -249,7 +261,7 @@ class PolylineMember(Strict):
 
     kind: Literal["polyline"]
     name: Name | None = None
-    points: Annotated[list[PointOrRef], Field(min_length=2)]
+    points: Annotated[list[PointOrRef], Field(min_length=2, max_length=MAX_ELEMENTS + 1)]
     section: SectionRef
     order: Literal[1, 2, 3] = 1
     start_hinge: bool = False
@@ -266,7 +278,7 @@ class ArcMember(Strict):
     angle_start: float
     angle_end: float
     angle_unit: Literal["rad", "deg"] = "rad"
-    n_elements: Count
+    n_elements: Elements
     section: SectionRef
     order: Literal[1, 2, 3] = 1
     start_node: NodeRef | None = None
