@@ -1,9 +1,18 @@
-"""Terminal output of the command line: progress bar, summary tables (rich). Only the CLI prints."""
+"""Terminal output of the command line: progress bar, summary tables (rich). Only the CLI prints.
+
+Every text that comes from the user (names, paths, messages quoting them) goes through :func:`show`: rich
+markup in it is printed as written, and control characters are shown as escapes (``\\x1b``), so that a model
+file cannot style, hide or rewrite what the terminal shows.
+"""
 
 from __future__ import annotations
 
+import logging
+import re
+
 import numpy as np
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
@@ -13,10 +22,42 @@ from rich.progress import (
 )
 from rich.table import Table
 
-__all__ = ["RunProgress", "run_summary", "static_summary", "model_summary", "stdout", "stderr"]
+__all__ = [
+    "RunProgress",
+    "RunSummary",
+    "run_summary",
+    "static_summary",
+    "model_summary",
+    "show",
+    "visible",
+    "VisibleFormatter",
+    "stdout",
+    "stderr",
+]
 
 stdout = Console(highlight=False)
 stderr = Console(stderr=True, highlight=False)
+
+#: C0 controls except newline and tab, DEL, C1 controls; and the bidirectional overrides and isolates.
+_CONTROL = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f\u202a-\u202e\u2066-\u2069]")
+
+
+def visible(text) -> str:
+    """``text`` with control characters written as escapes (ESC as ``\\x1b``, U+202E as ``\\u202e``)."""
+    return _CONTROL.sub(lambda m: m[0].encode("unicode_escape").decode("ascii"), str(text))
+
+
+def show(text) -> str:
+    """``text`` to embed in rich markup: control characters visible, markup escaped (``[bold]`` prints as
+    written)."""
+    return escape(visible(text))
+
+
+class VisibleFormatter(logging.Formatter):
+    """A logging formatter whose lines show control characters as escapes (log lines quote names)."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        return visible(super().format(record))
 
 
 class RunProgress:
@@ -61,66 +102,101 @@ def _g(value: float, digits: int = 4) -> str:
     return f"{value:.{digits}g}"
 
 
-def run_summary(result, wall_time: float, out_dir, status: str) -> Table:
-    """Summary table of a dynamic run: steps, wall time, energy change/decay, balance residual, momentum
-    change, Newton iterations."""
-    info = result.info
-    table = Table(title=f"{info.get('model_name', '')} — {info.get('integrator', '')}", show_header=False)
+class RunSummary:
+    """A sink (:class:`reissner.analysis.result.Sink`) that keeps what the run summary shows, in constant
+    memory: the first and last stored steps' time and scalars, the largest |energy balance residual| and
+    the energy scale (the largest magnitude of the energy terms over the stored steps, as
+    :attr:`reissner.analysis.result.Result.energy_scale`)."""
+
+    def __init__(self):
+        self.info: dict = {}
+        self.n_saved = 0
+        self.first: dict[str, float] = {}
+        self.last: dict[str, float] = {}
+        self.time = float("nan")
+        self.max_residual = 0.0
+        self._scale_terms = 0.0
+        self.status, self.message = "running", ""
+
+    def open(self, info: dict) -> None:
+        self.info = dict(info)
+
+    def write(self, record) -> None:
+        from reissner.analysis.result import ENERGY_SCALE_TERMS
+
+        sc = record.scalars
+        if not self.n_saved:
+            self.first = dict(sc)
+        self.last = dict(sc)
+        self.time = float(record.time)
+        self.n_saved += 1
+        self.max_residual = max(self.max_residual, abs(sc["energy_balance_residual"]))
+        self._scale_terms = max(self._scale_terms, *(abs(sc[k]) for k in ENERGY_SCALE_TERMS))
+
+    def close(self, status: str, message: str = "") -> None:
+        self.status, self.message = status, message
+
+    @property
+    def energy_scale(self) -> float:
+        from reissner.analysis.result import energy_scale
+
+        return energy_scale(self._scale_terms)
+
+
+def run_summary(summary: RunSummary, info: dict, wall_time: float, out_dir, status: str) -> Table:
+    """Summary table of a dynamic run from the :class:`RunSummary` sink and ``Result.info`` (counters):
+    steps, wall time, energy change/decay, balance residual, momentum change, Newton iterations."""
+    info = {**summary.info, **info}
+    table = Table(
+        title=f"{show(info.get('model_name', ''))} — {show(info.get('integrator', ''))}", show_header=False
+    )
     table.add_column("quantity", style="bold")
     table.add_column("value")
-    steps = int(info.get("steps_done", max(result.n_saved - 1, 0)))
-    table.add_row("status", status)
+    steps = int(info.get("steps_done", max(summary.n_saved - 1, 0)))
+    table.add_row("status", show(status))
     table.add_row(
         "steps", f"{steps} of {info.get('n_steps', '?')}, dt = {_g(info.get('dt', float('nan')))} s"
     )
-    if result.n_saved:
-        table.add_row("time reached", f"{_g(float(result.time[-1]), 6)} s")
+    if summary.n_saved:
+        table.add_row("time reached", f"{_g(summary.time, 6)} s")
     table.add_row(
         "wall time", f"{wall_time:.2f} s" + (f" ({1e3 * wall_time / steps:.2f} ms/step)" if steps else "")
     )
-    if result.n_saved:
-        E = result.series("energy_total")
-        W = result.series("work_external")
-        Wr = result.series("work_reactions")
-        D = result.series("dissipation")
-        R = result.series("energy_balance_residual")
-        scale = result.energy_scale
-        table.add_row("energy E", f"{_g(E[0])} → {_g(E[-1])} J (external work W = {_g(W[-1])} J)")
-        if np.any(Wr != 0):
-            table.add_row("work of supports and prescribed motion W_r", f"{_g(Wr[-1])} J")
-        drift = E[-1] - E[0] - W[-1] - Wr[-1]
+    if summary.n_saved:
+        first, last = summary.first, summary.last
+        E0, E, W = first["energy_total"], last["energy_total"], last["work_external"]
+        Wr, D, R = last["work_reactions"], last["dissipation"], summary.max_residual
+        scale = summary.energy_scale
+        table.add_row("energy E", f"{_g(E0)} → {_g(E)} J (external work W = {_g(W)} J)")
+        if Wr != 0 or first["work_reactions"] != 0:
+            table.add_row("work of supports and prescribed motion W_r", f"{_g(Wr)} J")
+        drift = E - E0 - W - Wr
         table.add_row(
             "energy drift E − E₀ − W − W_r",
             f"{_g(drift)} J ({_g(drift / scale, 3)} relative to the energy scale {_g(scale)} J)",
         )
-        if np.any(D != 0):
+        if D != 0:
             table.add_row(
-                "algorithmic dissipation D",
-                f"{_g(D[-1])} J ({100 * D[-1] / scale:.3g} % of the energy scale)",
+                "algorithmic dissipation D", f"{_g(D)} J ({100 * D / scale:.3g} % of the energy scale)"
             )
-        table.add_row(
-            "largest |balance residual|",
-            f"{_g(np.abs(R).max(), 3)} J ({_g(np.abs(R).max() / scale, 3)} relative)",
-        )
-        px, py = result.series("momentum_x"), result.series("momentum_y")
-        h = result.series("angular_momentum")
-        table.add_row("momentum P", f"({_g(px[0])}, {_g(py[0])}) → ({_g(px[-1])}, {_g(py[-1])}) kg m/s")
-        table.add_row(
-            "angular momentum H", f"{_g(h[0])} → {_g(h[-1])} kg m²/s (change {_g(h[-1] - h[0], 3)})"
-        )
+        table.add_row("largest |balance residual|", f"{_g(R, 3)} J ({_g(R / scale, 3)} relative)")
+        px0, py0, h0 = first["momentum_x"], first["momentum_y"], first["angular_momentum"]
+        px, py, h = last["momentum_x"], last["momentum_y"], last["angular_momentum"]
+        table.add_row("momentum P", f"({_g(px0)}, {_g(py0)}) → ({_g(px)}, {_g(py)}) kg m/s")
+        table.add_row("angular momentum H", f"{_g(h0)} → {_g(h)} kg m²/s (change {_g(h - h0, 3)})")
     if "newton_iterations_mean" in info:
         table.add_row(
             "Newton iterations",
             f"mean {info['newton_iterations_mean']:.2f}, max {info['newton_iterations_max']}, "
             f"total {info['newton_iterations_total']}",
         )
-    table.add_row("output", str(out_dir))
+    table.add_row("output", show(out_dir))
     return table
 
 
 def static_summary(static, model, wall_time: float, out_dir, nodes) -> Table:
     """Summary table of a static load stepping: load steps, Newton iterations, final displacements."""
-    table = Table(title=f"{model.name} — static", show_header=False)
+    table = Table(title=f"{show(model.name)} — static", show_header=False)
     table.add_column("quantity", style="bold")
     table.add_column("value")
     its = np.asarray(static.newton_iterations[1:], dtype=float)
@@ -138,15 +214,27 @@ def static_summary(static, model, wall_time: float, out_dir, nodes) -> Table:
             f"node {n} at λ = {static.lam[-1]:g}",
             f"u = ({_g(q[0] - xy0[n, 0], 6)}, {_g(q[1] - xy0[n, 1], 6)}) m, θ = {_g(q[2], 6)} rad",
         )
-    table.add_row("output", str(out_dir))
+    table.add_row("output", show(out_dir))
     return table
 
 
+#: A time function's array (a table's times and values) longer than this is shown by its ends and length.
+MAX_SHOWN_ENTRIES = 8
+
+
 def _tf(time_function) -> str:
-    """``kind(parameters)`` of a time function."""
+    """``kind(parameters)`` of a time function, a long array abbreviated to its first and last entries."""
     d = time_function.to_dict()
     kind = d.pop("kind")
-    return f"{kind}({', '.join(f'{k} = {v}' for k, v in d.items())})"
+    return show(f"{kind}({', '.join(f'{k} = {_entries(v)}' for k, v in d.items())})")
+
+
+def _entries(value) -> str:
+    if isinstance(value, list | tuple | np.ndarray) and len(value) > MAX_SHOWN_ENTRIES:
+        head = ", ".join(f"{v:g}" for v in value[:3])
+        tail = ", ".join(f"{v:g}" for v in value[-2:])
+        return f"[{head}, …, {tail}] ({len(value)} entries)"
+    return str(value)
 
 
 _DOF = {"x": "x", "y": "y", "theta": "θ"}
@@ -168,13 +256,13 @@ def _node_ranges(nodes) -> str:
 MAX_VELOCITY_ROWS = 20
 
 
-def model_summary(model_file) -> Table:
+def model_summary(model_file, estimate=None) -> Table:
     """Table for ``reissner check``: nodes, elements, dofs, mass, members, supports, prescribed motion,
-    hinges, springs, point masses, gravity, loads (nodal, follower, distributed), initial velocities and the
-    analysis."""
+    hinges, springs, point masses, gravity, loads (nodal, follower, distributed), initial velocities, the
+    analysis and, given a :class:`reissner.io.modelfile.RunEstimate`, what the run takes."""
     model, a = model_file.model, model_file.analysis
     s = model.summary()
-    table = Table(title=f"{s['name']}  ({model_file.source})", show_header=False)
+    table = Table(title=f"{show(s['name'])}  ({show(model_file.source)})", show_header=False)
     table.add_column("item", style="bold")
     table.add_column("value")
     table.add_row("nodes / elements", f"{s['nodes']} / {s['elements']}")
@@ -187,7 +275,7 @@ def model_summary(model_file) -> Table:
     for m in model.members:
         sec = m.section
         table.add_row(
-            f"member {m.name}",
+            f"member {show(m.name)}",
             f"{len(m.elements)} elements, nodes {m.start}..{m.end}; EA = {_g(sec.EA)}, GA = {_g(sec.GA)}, "
             f"EI = {_g(sec.EI)}, ρA = {_g(sec.rhoA)}, ρI = {_g(sec.rhoI)}",
         )
@@ -233,7 +321,7 @@ def model_summary(model_file) -> Table:
     for load in model.distributed_loads:
         qx, qy = load.components
         table.add_row(
-            f"distributed load on {load.member}",
+            f"distributed load on {show(load.member)}",
             f"q = ({_g(qx, 6)}, {_g(qy, 6)}) N/m × {_tf(load.time_function)}",
         )
     if not (model.loads or model.follower_loads or model.distributed_loads):
@@ -277,4 +365,6 @@ def model_summary(model_file) -> Table:
         )
     else:
         table.add_row("analysis", f"static, {a.n_steps} load steps")
+    if estimate is not None:
+        table.add_row("estimate", estimate.describe())
     return table

@@ -1,7 +1,8 @@
 """``reissner`` command line: run, check, plot, export, animate.
 
-Exit codes: 0 done, 1 the simulation failed (or an internal error), 2 bad input (model file, options,
-results directory). Bad input never prints a traceback; ``--debug`` shows one for internal errors.
+Exit codes: 0 done, 1 the simulation failed, the environment failed (disk full, permission denied; a
+named message) or an internal error, 2 bad input (model file, options, results directory). Bad input never
+prints a traceback; ``--debug`` shows one for internal errors.
 """
 
 from __future__ import annotations
@@ -24,6 +25,16 @@ log = logging.getLogger("reissner.cli")
 
 class BadInput(Exception):
     """An input problem the user must fix (exit code 2)."""
+
+
+class EnvironmentFailure(Exception):
+    """The machine failed the command: a file that cannot be written (exit code 1, a named message)."""
+
+
+def _cannot_write(exc: OSError, path) -> EnvironmentFailure:
+    """``cannot write PATH: no space left on device`` for an OSError met writing ``path``."""
+    reason = (exc.strerror or str(exc) or type(exc).__name__).lower()
+    return EnvironmentFailure(f"cannot write {exc.filename or path}: {reason}")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -105,8 +116,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="halve a failing step at most N times (default 4; static kinds 8, arc length 10)",
     )
     run.add_argument("--quiet", "-q", action="store_true", help="no progress bar and no summary table")
-
     check = sub.add_parser("check", help="validate a model file and print its summary")
+    for cmd in (run, check):  # check refuses what run refuses
+        cmd.add_argument(
+            "--allow-large",
+            action="store_true",
+            help="run even what the estimate says needs more memory, disk or time than there is",
+        )
+
     check.add_argument("model", metavar="MODEL.toml")
 
     plot = sub.add_parser("plot", help="(re)generate the figures from DIR/results.nc")
@@ -150,12 +167,27 @@ def _open(directory: str):
 
 
 def cmd_check(args) -> int:
-    from reissner.cli.console import model_summary, stdout
+    from reissner.cli.console import model_summary, show, stdout
 
     mf = _load(args.model)
-    stdout.print(model_summary(mf))
-    stdout.print(f"[green]OK[/]: {mf.source} is a valid model file")
+    estimate = _fits(mf, Path("out") / Path(args.model).stem, args.allow_large)  # what run refuses
+    stdout.print(model_summary(mf, estimate))
+    stdout.print(f"[green]OK[/]: {show(mf.source)} is a valid model file")
     return EXIT_OK
+
+
+def _fits(mf, out: Path, allow_large: bool):
+    """The run's :class:`~reissner.io.modelfile.RunEstimate`; bad input if it needs more memory, disk or
+    time than there is, unless ``allow_large``."""
+    from reissner.io.errors import ModelFileError
+    from reissner.io.modelfile import estimate_run, resource_issues
+
+    estimate = estimate_run(mf)
+    issues = resource_issues(estimate, out)
+    if issues and not allow_large:
+        *first, (path, message) = issues
+        raise ModelFileError(mf.source, [*first, (path, f"{message} (--allow-large runs it anyway)")])
+    return estimate
 
 
 def _overrides(args) -> dict:
@@ -203,6 +235,7 @@ def cmd_run(args) -> int:
             f"--out {args.out} and --resume {args.resume}: a resumed run continues in its own folder"
         )
     out = Path(args.resume or args.out or Path("out") / Path(args.model).stem)
+    _fits(mf, out, args.allow_large)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -211,6 +244,8 @@ def cmd_run(args) -> int:
         shutil.copyfile(args.model, out / "model.toml")
     except shutil.SameFileError:
         pass
+    except OSError as exc:
+        raise _cannot_write(exc, out / "model.toml") from None
     command = " ".join(["reissner", *sys.argv[1:]]) if sys.argv else "reissner run"
     attrs = _file_attrs(mf, command)
     a = mf.analysis
@@ -223,12 +258,10 @@ def _run_dynamic(args, mf, out: Path, attrs: dict, run_summary, stdout, stderr) 
     import math
     import signal
 
-    from rich.markup import escape
-
     from reissner.analysis import SimulationError, simulate
     from reissner.analysis.checkpoint import Checkpoint
     from reissner.analysis.simulate import StepControl
-    from reissner.cli.console import RunProgress
+    from reissner.cli.console import RunProgress, RunSummary, show
     from reissner.io.netcdf import NetCDFWriter
 
     a = mf.analysis
@@ -246,8 +279,9 @@ def _run_dynamic(args, mf, out: Path, attrs: dict, run_summary, stdout, stderr) 
         raise BadInput(f"--checkpoint-every must be >= 0, got {every}")
     control = a.step_control() if args.max_cutbacks is None else _step_control(StepControl, args.max_cutbacks)
     writer = NetCDFWriter(out / "results.nc", attrs=attrs, model=mf.model, sync_every=mf.output.sync_every)
+    summary = RunSummary()  # the records go to the file; the summary keeps running values only
     n_steps = max(1, math.ceil(a.t_end / a.dt - 1e-9))
-    show = not args.quiet
+    verbose = not args.quiet
     wall0 = time.perf_counter()
     failed = None
     stop = {"signal": None}
@@ -257,7 +291,7 @@ def _run_dynamic(args, mf, out: Path, attrs: dict, run_summary, stdout, stderr) 
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        with RunProgress(n_steps, a.t_end, enabled=show) as progress:
+        with RunProgress(n_steps, a.t_end, enabled=verbose) as progress:
             result = simulate(
                 mf.model,
                 a.make_integrator(),
@@ -265,7 +299,9 @@ def _run_dynamic(args, mf, out: Path, attrs: dict, run_summary, stdout, stderr) 
                 t_end=a.t_end,
                 save_every=a.save_every,
                 newton=a.newton_options(),
-                sinks=[writer],
+                sinks=[writer, summary],
+                keep_in_memory=1,
+                output_warning_bytes=math.inf,  # the CLI estimated and checked the output (_fits)
                 progress=progress,
                 step_control=control,
                 should_stop=lambda: stop["signal"] is not None,
@@ -278,24 +314,36 @@ def _run_dynamic(args, mf, out: Path, attrs: dict, run_summary, stdout, stderr) 
     except ValueError as exc:
         writer.close("failed", str(exc))
         raise BadInput(f"{mf.source}: {exc}") from None
+    except OSError as exc:
+        _close_failed(writer, exc)
+        raise _cannot_write(exc, writer.path) from None
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     wall = time.perf_counter() - wall0
     if result.status == "interrupted":
         stderr.print(
-            f"[yellow]{escape(result.message)}[/]; continue with: reissner run {args.model} --resume {out}"
+            f"[yellow]{show(result.message)}[/]; continue with: "
+            f"reissner run {show(args.model)} --resume {show(out)}"
         )
         return 128 + int(stop["signal"] or signal.SIGINT)
     status = "failed" if failed else "completed"
-    if not args.no_plots and result.n_saved:
+    if not args.no_plots and summary.n_saved:
         _plots(out)
-    if show:
-        stdout.print(run_summary(result, wall, out, status))
+    if verbose:
+        stdout.print(run_summary(summary, result.info, wall, out, status))
     if failed:
-        stderr.print(f"[red]simulation failed[/]: {escape(failed)}", soft_wrap=True)
+        stderr.print(f"[red]simulation failed[/]: {show(failed)}", soft_wrap=True)
         return EXIT_FAILED
     return EXIT_OK
+
+
+def _close_failed(writer, exc: OSError) -> None:
+    """Mark the results file failed if it can still be written (not when the disk is full)."""
+    try:
+        writer.close("failed", f"cannot write: {exc}")
+    except Exception:  # noqa: BLE001 - the file stays "running", as after a kill
+        pass
 
 
 def _step_control(cls, n: int):
@@ -314,9 +362,7 @@ STATIC_STATUS = {
 
 
 def _run_static(args, mf, out: Path, attrs: dict, static_summary, stdout) -> int:
-    from rich.markup import escape
-
-    from reissner.cli.console import stderr
+    from reissner.cli.console import show, stderr
     from reissner.io.dataset import write_static
     from reissner.solvers.newton import NewtonFailure
 
@@ -331,7 +377,7 @@ def _run_static(args, mf, out: Path, attrs: dict, static_summary, stdout) -> int
         with stderr.status(STATIC_STATUS[a.kind].format(a=a), spinner="dots") if not args.quiet else _null():
             static = a.solve_static(mf.model, **overrides)
     except NewtonFailure as exc:
-        stderr.print(f"[red]static analysis failed[/]: {escape(str(exc))}", soft_wrap=True)
+        stderr.print(f"[red]static analysis failed[/]: {show(exc)}", soft_wrap=True)
         return EXIT_FAILED
     except ValueError as exc:
         raise BadInput(f"{mf.source}: {exc}") from None
@@ -460,7 +506,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     level = logging.WARNING - 10 * min(args.verbose, 2)
     if getattr(args, "quiet", False):
         level = logging.ERROR  # --quiet: errors only
-    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
+    handler = logging.StreamHandler(sys.stderr)
+    from reissner.cli.console import VisibleFormatter
+
+    handler.setFormatter(VisibleFormatter("%(levelname)s %(name)s: %(message)s"))
+    logging.basicConfig(level=level, handlers=[handler])
     from reissner.io.errors import ModelFileError, ResultsFileError
 
     try:
@@ -468,6 +518,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ModelFileError, ResultsFileError, BadInput) as exc:
         _error(str(exc))
         return EXIT_BAD_INPUT
+    except EnvironmentFailure as exc:
+        _error(str(exc))
+        return EXIT_FAILED
+    except OSError as exc:  # the environment, outside the output paths handled above
+        _error(f"{exc.filename or type(exc).__name__}: {(exc.strerror or str(exc)).lower()}")
+        return EXIT_FAILED
     except KeyboardInterrupt:
         _error("interrupted")
         return 130
@@ -480,11 +536,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _error(text: str) -> None:
     try:
-        from rich.markup import escape
+        from reissner.cli.console import show, stderr
 
-        from reissner.cli.console import stderr
-
-        stderr.print(f"[bold red]error[/]: {escape(text)}", highlight=False, soft_wrap=True)
+        stderr.print(f"[bold red]error[/]: {show(text)}", highlight=False, soft_wrap=True)
     except ImportError:  # pragma: no cover - rich missing
         print(f"error: {text}", file=sys.stderr)
 
