@@ -254,3 +254,66 @@ def test_names_are_printed_as_written(case, tmp_path, capsys, monkeypatch):
     code, out, err = cli(capsys, "run", path, "--out", "o [red]", "--no-plots")
     assert code == EXIT_OK, err
     assert shown in out and "o [red]" in out and "\x1b" not in out + err
+
+
+# =========================================================================================== static runs
+ROLLUP = EXAMPLES / "rollup.toml"
+
+
+def test_failed_static_run_keeps_its_steps_and_no_stale_files(tmp_path, capsys, monkeypatch):
+    """A load stepping that fails after two steps writes those steps (status failed); the previous run's
+    files in the directory are gone first."""
+    import xarray as xr
+
+    import reissner.analysis.static as static
+
+    out = tmp_path / "o"
+    text = ROLLUP.read_text().replace("n_steps = 8", "n_steps = 8\nmax_cutbacks = 0")
+    path = tmp_path / "rollup.toml"
+    path.write_text(text)
+    assert cli(capsys, "run", path, "--out", out)[0] == EXIT_OK
+    (out / "animation.gif").write_bytes(b"GIF89a")  # as `reissner animate` leaves it
+    solve, calls = static.newton_solve, []
+
+    def fails_third(*args, **kwargs):
+        calls.append(1)
+        if len(calls) > 2:
+            raise static.NewtonFailure("injected failure", None)
+        return solve(*args, **kwargs)
+
+    monkeypatch.setattr(static, "newton_solve", fails_third)
+    code, stdout, err = cli(capsys, "run", path, "--out", out, "--no-plots")
+    assert code == EXIT_FAILED
+    assert "static load step to λ = 0.375 failed" in err and "injected failure" in err
+    assert "2 to λ = 0.25" in stdout
+    with xr.open_dataset(out / "results.nc") as ds:
+        assert ds.attrs["status"] == "failed" and "λ = 0.375" in ds.attrs["message"]
+        assert ds["load_factor"].values.tolist() == [0.0, 0.125, 0.25]
+    assert sorted(p.name for p in out.iterdir()) == ["model.toml", "results.nc"]  # no stale figures
+
+
+@pytest.mark.parametrize("kind", ["arclength", "displacement"])
+def test_failed_path_carries_its_steps(kind, monkeypatch):
+    """A path that stops on a failed step raises NewtonFailure carrying the converged steps."""
+    import reissner.analysis.arclength as arc
+    from reissner.io import parse_model
+
+    mf = parse_model(ROLLUP.read_text())
+    correct, calls = arc._Path.correct, []
+
+    def fails_third(self, *args, **kwargs):
+        calls.append(1)
+        if len(calls) > 2:
+            raise arc.NewtonFailure("injected failure", None)
+        return correct(self, *args, **kwargs)
+
+    monkeypatch.setattr(arc._Path, "correct", fails_third)
+    end = mf.model.members[0].end
+    with pytest.raises(arc.NewtonFailure, match="injected failure") as caught:
+        if kind == "arclength":
+            arc.solve_arclength(mf.model, monitor=(end, "theta"), max_cutbacks=0)
+        else:
+            arc.solve_displacement_control(mf.model, end, "theta", 6.0, n_steps=8, max_cutbacks=0)
+    r = caught.value.result
+    assert len(r.lam) == 3 and r.q.shape[0] == 3 and r.monitor == (end, "theta")
+    assert "injected failure" in r.status

@@ -224,7 +224,8 @@ def solve_displacement_control(
     """Trace the path by prescribing the displacement of ``dof`` ("x", "y" or "theta") of ``node`` from 0
     to ``target`` (m or rad, relative to the reference) in ``n_steps`` equal increments; λ, the factor on the
     model's loads, is the unknown that makes each state an equilibrium. A failed step is halved, up to
-    ``max_cutbacks`` times in a row. Returns a :class:`PathResult` monitoring that dof."""
+    ``max_cutbacks`` times in a row; if it still fails, the :class:`NewtonFailure` raised carries the path
+    so far as ``result``. Returns a :class:`PathResult` monitoring that dof."""
     check_int("n_steps", n_steps, minimum=1)
     check_int("max_cutbacks", max_cutbacks, minimum=0)
     check_finite("target", target)
@@ -259,9 +260,12 @@ def solve_displacement_control(
             x_new, lam_new, it = path.correct(x_pred, lam_pred, constraint)
         except NewtonFailure as exc:
             if depth >= max_cutbacks:
-                raise NewtonFailure(
-                    f"displacement step to {goal - u0:.6g} failed after {depth} cut-backs: {exc}", exc.info
-                ) from exc
+                message = f"displacement step to {goal - u0:.6g} failed after {depth} cut-backs: {exc}"
+                failure = NewtonFailure(message, exc.info)
+                failure.result = path.result(
+                    xs, lams, its, arcs, (node, dof), message, {"steps": len(xs) - 1}
+                )
+                raise failure from exc
             depth += 1
             du *= 0.5
             log.warning("displacement step failed; halving it to %.3g", du)
@@ -301,7 +305,8 @@ def solve_arclength(
     step is redone at λ = lam_end exactly; None: no such end), when |displacement of ``monitor``| reaches
     ``max_displacement`` (m or rad), or after ``max_steps`` steps. psi = 0: cylindrical arc; > 0 spherical.
     Δl adapts to ``desired_iterations`` within [min_arc_length, max_arc_length] (default Δl₀/1000 and
-    10·Δl₀). A step that fails ``max_cutbacks`` times in a row stops the path: NewtonFailure, or with
+    10·Δl₀). A step that fails ``max_cutbacks`` times in a row stops the path: NewtonFailure (carrying the
+    path so far as ``result``), or with
     ``raise_on_failure=False`` the path so far with ``status`` saying why. Returns a :class:`PathResult`.
     """
     check_int("max_steps", max_steps, minimum=1)
@@ -380,7 +385,10 @@ def solve_arclength(
             if depth >= max_cutbacks or dl * 0.5 < dl_min:
                 status = f"arc-length step {len(xs)} failed after {depth} cut-backs (Δl = {dl:.3g}): {exc}"
                 if raise_on_failure:
-                    raise NewtonFailure(status, exc.info) from exc
+                    failure = NewtonFailure(status, exc.info)
+                    info = {"steps": len(xs) - 1, "cutbacks": cutbacks}
+                    failure.result = path.result(xs, lams, its, arcs, monitor, status, info)
+                    raise failure from exc
                 log.warning("%s", status)
                 break
             depth += 1

@@ -45,7 +45,8 @@ def solve_static(
     """Load stepping in ``n_steps`` equal increments of λ. The reference load is the sum of the loads and
     gravity, each load times its time function at ``time`` when given (otherwise time functions are
     ignored). Prescribed dofs take their values at ``time`` (or 0) and are not scaled by λ.
-    A load step whose Newton iteration fails is halved, up to ``max_cutbacks`` times (logged)."""
+    A load step whose Newton iteration fails is halved, up to ``max_cutbacks`` times (logged); if it still
+    fails, the :class:`NewtonFailure` raised carries the converged steps as ``result`` (a StaticResult)."""
     check_int("n_steps", n_steps, minimum=1)
     check_int("max_cutbacks", max_cutbacks, minimum=0)
     if time is not None:
@@ -94,9 +95,11 @@ def solve_static(
             )
         except NewtonFailure as exc:
             if depth >= max_cutbacks:
-                raise NewtonFailure(
+                failure = NewtonFailure(
                     f"static load step to λ = {target:.6g} failed after {depth} cut-backs: {exc}", exc.info
-                ) from exc
+                )
+                failure.result = _result(asm, lams, qs, its, depth)  # the steps computed, kept
+                raise failure from exc
             depth += 1
             dlam *= 0.5
             log.warning("static step to λ = %.6g failed; halving the load increment to %.3g", target, dlam)
@@ -107,8 +110,16 @@ def solve_static(
         lams.append(lam)
         qs.append(q.copy())
         its.append(info.iterations)
+    return _result(asm, lams, qs, its, depth)
+
+
+def _result(asm: Assembly, lams: list, qs: list, its: list, cutbacks: int) -> StaticResult:
     q_arr = np.array([asm.nodal(qq) for qq in qs])
     res = np.array([asm.resultants(qq) for qq in qs])
     return StaticResult(
-        lam=np.array(lams), q=q_arr, resultants=res, newton_iterations=np.array(its), info={"cutbacks": depth}
+        lam=np.array(lams),
+        q=q_arr,
+        resultants=res,
+        newton_iterations=np.array(its),
+        info={"cutbacks": cutbacks},
     )

@@ -246,6 +246,8 @@ def cmd_run(args) -> int:
         pass
     except OSError as exc:
         raise _cannot_write(exc, out / "model.toml") from None
+    if not args.resume:
+        _clear_previous(out)
     command = " ".join(["reissner", *sys.argv[1:]]) if sys.argv else "reissner run"
     attrs = _file_attrs(mf, command)
     a = mf.analysis
@@ -338,6 +340,31 @@ def _run_dynamic(args, mf, out: Path, attrs: dict, run_summary, stdout, stderr) 
     return EXIT_OK
 
 
+#: What a run and the commands after it write into its directory: a new run removes them first, so that a
+#: directory never holds the files of two runs.
+RUN_FILES = (
+    "results.nc",
+    "energy.png",
+    "momentum.png",
+    "displacements.png",
+    "resultants.png",
+    "shapes.png",
+    "path.png",
+    "results.pvd",
+    "animation.gif",
+    "animation.mp4",
+)
+
+
+def _clear_previous(out: Path) -> None:
+    """Remove the files of a previous run from ``out`` (:data:`RUN_FILES`, ``vtk/results_*.vtu``)."""
+    for path in [*(out / name for name in RUN_FILES), *sorted(out.glob("vtk/results_*.vtu"))]:
+        try:
+            path.unlink(missing_ok=True)
+        except OSError as exc:
+            raise _cannot_write(exc, path) from None
+
+
 def _close_failed(writer, exc: OSError) -> None:
     """Mark the results file failed if it can still be written (not when the disk is full)."""
     try:
@@ -377,17 +404,26 @@ def _run_static(args, mf, out: Path, attrs: dict, static_summary, stdout) -> int
         with stderr.status(STATIC_STATUS[a.kind].format(a=a), spinner="dots") if not args.quiet else _null():
             static = a.solve_static(mf.model, **overrides)
     except NewtonFailure as exc:
-        stderr.print(f"[red]static analysis failed[/]: {show(exc)}", soft_wrap=True)
-        return EXIT_FAILED
+        failed, static = str(exc), getattr(exc, "result", None)  # the steps computed, if any
+        if static is None:
+            stderr.print(f"[red]static analysis failed[/]: {show(failed)}", soft_wrap=True)
+            return EXIT_FAILED
     except ValueError as exc:
         raise BadInput(f"{mf.source}: {exc}") from None
+    else:
+        failed = None
     wall = time.perf_counter() - wall0
     # a path (arc length, displacement control) records its own number of steps and its monitored dof
     monitor = getattr(static, "monitor", None)
     info = {"n_steps": a.n_steps if a.kind == "static" else len(static.lam) - 1, "analysis": a.kind}
     if monitor is not None:
         attrs = {**attrs, "path_node": monitor[0], "path_dof": monitor[1]}
-    write_static(out / "results.nc", static, mf.model, attrs, info=info)
+    try:
+        write_static(out / "results.nc", static, mf.model, attrs, info=info)
+        if failed:
+            _mark_failed(out / "results.nc", failed)
+    except OSError as exc:
+        raise _cannot_write(exc, out / "results.nc") from None
     if not args.no_plots:
         _plots(out)
         if monitor is not None:
@@ -396,7 +432,19 @@ def _run_static(args, mf, out: Path, attrs: dict, static_summary, stdout) -> int
             plot_path(static, out / "path.png", title=mf.model.name)
     if not args.quiet:
         stdout.print(static_summary(static, mf.model, wall, out, mf.output.nodes))
+    if failed:
+        stderr.print(f"[red]static analysis failed[/]: {show(failed)}", soft_wrap=True)
+        return EXIT_FAILED
     return EXIT_OK
+
+
+def _mark_failed(path: Path, message: str) -> None:
+    """Set ``status = "failed"`` and ``message`` of a written static results file."""
+    import netCDF4
+
+    with netCDF4.Dataset(path, "a") as ds:
+        ds.setncattr("status", "failed")
+        ds.setncattr("message", message)
 
 
 class _null:
