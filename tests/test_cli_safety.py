@@ -317,3 +317,26 @@ def test_failed_path_carries_its_steps(kind, monkeypatch):
     r = caught.value.result
     assert len(r.lam) == 3 and r.q.shape[0] == 3 and r.monitor == (end, "theta")
     assert "injected failure" in r.status
+
+
+def test_check_refuses_a_path_without_loads(tmp_path, capsys):
+    """run would stop on it ("the reference load is zero"): check says so first."""
+    text = (EXAMPLES / "lee_frame_displacement.toml").read_text()
+    start = text.index("[[loads]]")
+    end = text.index("[", start + len("[[loads]]"))
+    path = tmp_path / "noload.toml"
+    path.write_text(text[:start] + text[end:])
+    for command in ("check", "run"):
+        code, _, err = cli(capsys, command, path, *(["--out", tmp_path / "o"] if command == "run" else []))
+        assert code == EXIT_BAD_INPUT
+        assert "loads must hold a load for a displacement-control analysis" in err
+
+
+def test_max_cutbacks_option_is_bounded(tmp_path, capsys):
+    code, _, err = cli(
+        capsys, "run", model(tmp_path, SHORT), "--out", tmp_path / "o", "--max-cutbacks", "1000"
+    )
+    assert code == EXIT_BAD_INPUT
+    assert (
+        "analysis.max_cutbacks must be <= 30, got 1000 (given on the command line as --max-cutbacks)" in err
+    )

@@ -193,7 +193,7 @@ def _fits(mf, out: Path, allow_large: bool):
 def _overrides(args) -> dict:
     from reissner.integrators import parameter_names
 
-    keys = ("integrator", *parameter_names(), "dt", "t_end", "save_every", "n_steps")
+    keys = ("integrator", *parameter_names(), "dt", "t_end", "save_every", "n_steps", "max_cutbacks")
     return {k: getattr(args, k) for k in keys if getattr(args, k) is not None}
 
 
