@@ -898,7 +898,9 @@ class _Builder:
         if a.kind in ("static-arclength", "static-displacement") and not (
             m.loads or m.follower_loads or m.distributed_loads or any(m.gravity)
         ):  # λ is the factor on the loads: without a load there is no path
-            raise _BuildError("loads", f"must hold a load for {S.KIND_NAMES[a.kind]} (λ multiplies the loads)")
+            raise _BuildError(
+                "loads", f"must hold a load for {S.KIND_NAMES[a.kind]} (λ multiplies the loads)"
+            )
         if a.kind == "static":
             return AnalysisSettings(
                 kind="static",
