@@ -289,7 +289,8 @@ def test_failed_static_run_keeps_its_steps_and_no_stale_files(tmp_path, capsys, 
     with xr.open_dataset(out / "results.nc") as ds:
         assert ds.attrs["status"] == "failed" and "λ = 0.375" in ds.attrs["message"]
         assert ds["load_factor"].values.tolist() == [0.0, 0.125, 0.25]
-    assert sorted(p.name for p in out.iterdir()) == ["model.toml", "results.nc"]  # no stale figures
+    names = sorted(p.name for p in out.iterdir() if not p.name.startswith(".reissner.lock"))
+    assert names == ["model.toml", "results.nc"]  # no stale figures (the run lock aside)
 
 
 @pytest.mark.parametrize("kind", ["arclength", "displacement"])
