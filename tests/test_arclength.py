@@ -142,15 +142,14 @@ def test_displacement_control_model_file_runs_like_the_python_call(tmp_path):
     """examples/lee_frame_displacement.toml through `reissner run` gives the path of the Python call on the
     library's frame (λ and the controlled displacement to 1e-12), with path.png and the controlled dof named
     in results.nc."""
-    import xarray as xr
-
     from reissner.cli.main import main
+    from reissner.io import open_results
 
     example = Path(__file__).resolve().parents[1] / "examples" / "lee_frame_displacement.toml"
     assert main(["run", str(example), "--out", str(tmp_path), "--quiet"]) == 0
     m, node = lee_frame(20)
     dc = solve_displacement_control(m, node, "y", -58.0, n_steps=29)
-    with xr.open_dataset(tmp_path / "results.nc") as ds:
+    with open_results(tmp_path) as ds:  # the padding of status stripped
         assert ds.attrs["analysis"] == "static-displacement" and ds.attrs["status"] == "completed"
         assert (int(ds.attrs["path_node"]), ds.attrs["path_dof"]) == (node, "y") == dc.monitor
         np.testing.assert_allclose(ds["load_factor"].values, dc.lam, rtol=0, atol=1e-12 * dc.lam.max())

@@ -286,10 +286,12 @@ def test_failed_static_run_keeps_its_steps_and_no_stale_files(tmp_path, capsys, 
     assert code == EXIT_FAILED
     assert "static load step to λ = 0.375 failed" in err and "injected failure" in err
     assert "2 to λ = 0.25" in stdout
-    with xr.open_dataset(out / "results.nc") as ds:
-        assert ds.attrs["status"] == "failed" and "λ = 0.375" in ds.attrs["message"]
+    with xr.open_dataset(out / "results.nc") as ds:  # streamed: status padded, as in a dynamic file
+        assert ds.attrs["status"].rstrip() == "failed" and "λ = 0.375" in ds.attrs["message"]
         assert ds["load_factor"].values.tolist() == [0.0, 0.125, 0.25]
-    assert sorted(p.name for p in out.iterdir()) == ["model.toml", "results.nc"]  # no stale figures
+        assert int(ds.attrs["n_records"]) == 3 and int(ds.attrs["n_steps"]) == 2
+    files = sorted(p.name for p in out.iterdir() if not p.name.startswith(".reissner.lock"))
+    assert files == ["model.toml", "results.nc"]  # no stale figures
 
 
 @pytest.mark.parametrize("kind", ["arclength", "displacement"])

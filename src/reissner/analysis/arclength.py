@@ -24,12 +24,13 @@ half the arc length. When a step crosses the end load factor the step is redone 
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from reissner.analysis.static import StaticResult
+from reissner.analysis.static import OnStep, StaticResult, StaticStep
 from reissner.assembly.assembler import Assembly
 from reissner.model._validate import check_finite, check_int, check_positive
 from reissner.model.model import DOF_NAMES, Model
@@ -82,7 +83,14 @@ def _solve(system, A: np.ndarray, rhs: np.ndarray) -> np.ndarray:
 class _Path:
     """Residual, tangent and bordered Newton corrector of one model (internal)."""
 
-    def __init__(self, model: Model, newton: NewtonOptions, time: float | None, rotation_scale: float | None):
+    def __init__(
+        self,
+        model: Model,
+        newton: NewtonOptions,
+        time: float | None,
+        rotation_scale: float | None,
+        on_step: OnStep | None = None,
+    ):
         self.asm = asm = Assembly(model)
         self.model = model
         self.newton = newton
@@ -99,6 +107,32 @@ class _Path:
         # divided by the number of nodes: Δl is a root-mean-square nodal increment, independent of the mesh
         self.w = w[self.free] / model.n_nodes
         self.rotation_scale = rs
+        # the converged steps; each is handed to on_step as it is added
+        self.on_step = on_step
+        self.monitor: tuple[int, str] | None = None
+        self.xs, self.lams, self.its, self.arcs = [], [], [], []
+        self.nodal, self.res, self.disp = [], [], []
+
+    def add(self, x: np.ndarray, lam: float, iterations: int, arc: float) -> None:
+        """Record a converged step (x the free dofs) and hand it to ``on_step``."""
+        asm = self.asm
+        q = self.full(x)
+        nodal, res = asm.nodal(q), asm.resultants(q)
+        disp = 0.0
+        if self.monitor is not None:
+            k = asm.node_dofs[self.monitor[0], DOF_NAMES.index(self.monitor[1])]
+            disp = float(q[k] - self.q_start[k])
+        for store, value in zip(
+            (self.xs, self.lams, self.its, self.arcs, self.nodal, self.res, self.disp),
+            (x.copy(), float(lam), int(iterations), float(arc), nodal, res, disp),
+            strict=True,
+        ):
+            store.append(value)
+        if self.on_step is not None:
+            step = StaticStep(
+                len(self.xs) - 1, float(lam), nodal, res, int(iterations), float(arc), self.monitor, disp
+            )
+            self.on_step(step)
 
     def full(self, x: np.ndarray) -> np.ndarray:
         q = self.q_start.copy()
@@ -166,25 +200,17 @@ class _Path:
             _info(history, opt.max_iterations),
         )
 
-    def result(self, xs, lams, its, arcs, monitor, status, info) -> PathResult:
-        asm = self.asm
-        qs = [self.full(x) for x in xs]
-        disp = np.zeros(len(qs))
-        mon = None
-        if monitor is not None:
-            node, dof = monitor
-            k = asm.node_dofs[node, DOF_NAMES.index(dof)]
-            disp = np.array([q[k] - self.q_start[k] for q in qs])
-            mon = (int(node), dof)
+    def result(self, status: str, info: dict) -> PathResult:
+        """The steps added so far as a :class:`PathResult`."""
         return PathResult(
-            lam=np.array(lams),
-            q=np.array([asm.nodal(q) for q in qs]),
-            resultants=np.array([asm.resultants(q) for q in qs]),
-            newton_iterations=np.array(its),
+            lam=np.array(self.lams),
+            q=np.array(self.nodal),
+            resultants=np.array(self.res),
+            newton_iterations=np.array(self.its),
             info=info,
-            arc=np.array(arcs),
-            monitor=mon,
-            displacement=disp,
+            arc=np.array(self.arcs),
+            monitor=self.monitor,
+            displacement=np.array(self.disp),
             status=status,
         )
 
@@ -220,23 +246,27 @@ def solve_displacement_control(
     newton: NewtonOptions | None = None,
     time: float | None = None,
     max_cutbacks: int = 8,
+    on_step: OnStep | None = None,
+    should_stop: Callable[[], bool] | None = None,
 ) -> PathResult:
     """Trace the path by prescribing the displacement of ``dof`` ("x", "y" or "theta") of ``node`` from 0
     to ``target`` (m or rad, relative to the reference) in ``n_steps`` equal increments; λ, the factor on the
     model's loads, is the unknown that makes each state an equilibrium. A failed step is halved, up to
     ``max_cutbacks`` times in a row; if it still fails, the :class:`NewtonFailure` raised carries the path
-    so far as ``result``. Returns a :class:`PathResult` monitoring that dof."""
+    so far as ``result``. ``on_step`` and ``should_stop`` as in :func:`reissner.solve_static` (an interrupted
+    path has ``status`` "interrupted"). Returns a :class:`PathResult` monitoring that dof."""
     check_int("n_steps", n_steps, minimum=1)
     check_int("max_cutbacks", max_cutbacks, minimum=0)
     check_finite("target", target)
     if target == 0.0:
         raise ValueError("target must be nonzero (the displacement to reach, m or rad)")
-    path = _Path(model, NewtonOptions() if newton is None else newton, time, None)
+    path = _Path(model, NewtonOptions() if newton is None else newton, time, None, on_step)
     node, dof, c = _monitor_dof(model, path.asm, (node, dof), "control")
+    path.monitor = (int(node), dof)
     x = path.q_start[path.free].copy()
     u0 = x[c]
     lam = 0.0
-    xs, lams, its, arcs = [x.copy()], [0.0], [0], [0.0]
+    path.add(x, 0.0, 0, 0.0)
     done, du, depth = 0.0, target / n_steps, 0
     prev_dx, prev_dlam = None, None
     while abs(done - target) > 1e-12 * abs(target):
@@ -262,9 +292,7 @@ def solve_displacement_control(
             if depth >= max_cutbacks:
                 message = f"displacement step to {goal - u0:.6g} failed after {depth} cut-backs: {exc}"
                 failure = NewtonFailure(message, exc.info)
-                failure.result = path.result(
-                    xs, lams, its, arcs, (node, dof), message, {"steps": len(xs) - 1}
-                )
+                failure.result = path.result(message, {"steps": len(path.xs) - 1})
                 raise failure from exc
             depth += 1
             du *= 0.5
@@ -274,11 +302,11 @@ def solve_displacement_control(
         x, lam = x_new, lam_new
         done += step
         depth = 0
-        xs.append(x.copy())
-        lams.append(lam)
-        its.append(it)
-        arcs.append(abs(step))
-    return path.result(xs, lams, its, arcs, (node, dof), "completed", {"steps": len(xs) - 1})
+        path.add(x, lam, it, abs(step))
+        if should_stop is not None and should_stop():
+            log.warning("displacement control interrupted after %d steps", len(path.xs) - 1)
+            return path.result("interrupted", {"steps": len(path.xs) - 1})
+    return path.result("completed", {"steps": len(path.xs) - 1})
 
 
 def solve_arclength(
@@ -297,6 +325,8 @@ def solve_arclength(
     time: float | None = None,
     max_cutbacks: int = 10,
     raise_on_failure: bool = True,
+    on_step: OnStep | None = None,
+    should_stop: Callable[[], bool] | None = None,
 ) -> PathResult:
     """Crisfield's arc-length method from the reference (λ = 0) along the model's reference load.
 
@@ -307,7 +337,9 @@ def solve_arclength(
     Δl adapts to ``desired_iterations`` within [min_arc_length, max_arc_length] (default Δl₀/1000 and
     10·Δl₀). A step that fails ``max_cutbacks`` times in a row stops the path: NewtonFailure (carrying the
     path so far as ``result``), or with
-    ``raise_on_failure=False`` the path so far with ``status`` saying why. Returns a :class:`PathResult`.
+    ``raise_on_failure=False`` the path so far with ``status`` saying why. ``on_step`` and ``should_stop``
+    as in :func:`reissner.solve_static` (an interrupted path has ``status`` "interrupted"). Returns a
+    :class:`PathResult`.
     """
     check_int("max_steps", max_steps, minimum=1)
     check_int("desired_iterations", desired_iterations, minimum=1)
@@ -325,11 +357,11 @@ def solve_arclength(
             raise ValueError("max_displacement needs monitor=(node, dof)")
     if rotation_scale is not None:
         check_positive("rotation_scale", rotation_scale)
-    path = _Path(model, NewtonOptions() if newton is None else newton, time, rotation_scale)
+    path = _Path(model, NewtonOptions() if newton is None else newton, time, rotation_scale, on_step)
     c = None
     if monitor is not None:
         node, dof, c = _monitor_dof(model, path.asm, monitor, "monitor")
-        monitor = (node, dof)
+        path.monitor = (int(node), dof)
     w = path.w
     x = path.q_start[path.free].copy()
     lam = 0.0
@@ -345,10 +377,10 @@ def solve_arclength(
     dl_max = arc_length * 10.0 if max_arc_length is None else float(max_arc_length)
     psi2 = psi * psi * u_ref2
     dl = float(arc_length)
-    xs, lams, its, arcs = [x.copy()], [0.0], [0], [0.0]
+    path.add(x, 0.0, 0, 0.0)
     prev_dx, prev_dlam = None, None
     status, depth, cutbacks, u_start = "completed", 0, 0, (x[c] if c is not None else 0.0)
-    while len(xs) - 1 < max_steps:
+    while len(path.xs) - 1 < max_steps:
         b = path.tangent(x, lam)
         norm = np.sqrt(float(b @ (w * b)) + psi2)
         if prev_dx is None:
@@ -383,11 +415,13 @@ def solve_arclength(
             x_new, lam_new, it = path.correct(x_pred, lam_pred, constraint)
         except NewtonFailure as exc:
             if depth >= max_cutbacks or dl * 0.5 < dl_min:
-                status = f"arc-length step {len(xs)} failed after {depth} cut-backs (Δl = {dl:.3g}): {exc}"
+                status = (
+                    f"arc-length step {len(path.xs)} failed after {depth} cut-backs (Δl = {dl:.3g}): {exc}"
+                )
                 if raise_on_failure:
                     failure = NewtonFailure(status, exc.info)
-                    info = {"steps": len(xs) - 1, "cutbacks": cutbacks}
-                    failure.result = path.result(xs, lams, its, arcs, monitor, status, info)
+                    info = {"steps": len(path.xs) - 1, "cutbacks": cutbacks}
+                    failure.result = path.result(status, info)
                     raise failure from exc
                 log.warning("%s", status)
                 break
@@ -401,18 +435,17 @@ def solve_arclength(
             t = (lam_end - lam) / (lam_new - lam)
             x_pred = x + t * (x_new - x)
             x_end, _, it_end = path.correct(x_pred, lam_end, lambda *_: 0.0)
-            xs.append(x_end)
-            lams.append(float(lam_end))
-            its.append(it_end)
-            arcs.append(float(np.sqrt((x_end - x) @ (w * (x_end - x)) + psi2 * (lam_end - lam) ** 2)))
+            arc_end = float(np.sqrt((x_end - x) @ (w * (x_end - x)) + psi2 * (lam_end - lam) ** 2))
+            path.add(x_end, float(lam_end), it_end, arc_end)
             break
         prev_dx, prev_dlam = x_new - x, lam_new - lam
         x, lam = x_new, lam_new
-        xs.append(x.copy())
-        lams.append(lam)
-        its.append(it)
-        arcs.append(dl)
+        path.add(x, lam, it, dl)
         depth = 0
+        if should_stop is not None and should_stop():
+            status = "interrupted"
+            log.warning("arc-length path interrupted after %d steps at λ = %.6g", len(path.xs) - 1, lam)
+            break
         factor = float(np.clip(np.sqrt(desired_iterations / max(it, 1)), 0.5, 2.0))
         dl = float(np.clip(dl * factor, dl_min, dl_max))
         if c is not None and max_displacement is not None and abs(x[c] - u_start) >= max_displacement:
@@ -420,11 +453,16 @@ def solve_arclength(
     else:
         status = f"stopped after max_steps = {max_steps} steps at λ = {lam:.6g}"
         log.info("%s", status)
-    if lam_end is not None and lams[-1] != lam_end and status == "completed":
+    if lam_end is not None and path.lams[-1] != lam_end and status == "completed":
         stopped = "max_displacement reached" if max_displacement is not None else "stopped"
-        status = f"{stopped} at λ = {lams[-1]:.6g} before lam_end = {lam_end:g}"
-    info = {"steps": len(xs) - 1, "cutbacks": cutbacks, "rotation_scale": path.rotation_scale, "psi": psi}
-    return path.result(xs, lams, its, arcs, monitor, status, info)
+        status = f"{stopped} at λ = {path.lams[-1]:.6g} before lam_end = {lam_end:g}"
+    info = {
+        "steps": len(path.xs) - 1,
+        "cutbacks": cutbacks,
+        "rotation_scale": path.rotation_scale,
+        "psi": psi,
+    }
+    return path.result(status, info)
 
 
 def plot_path(

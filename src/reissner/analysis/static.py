@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,7 +13,7 @@ from reissner.model._validate import check_finite, check_int
 from reissner.model.model import Model
 from reissner.solvers.newton import NewtonFailure, NewtonOptions, newton_solve
 
-__all__ = ["StaticResult", "solve_static"]
+__all__ = ["StaticResult", "StaticStep", "solve_static"]
 
 log = logging.getLogger(__name__)
 
@@ -20,18 +21,43 @@ log = logging.getLogger(__name__)
 @dataclass
 class StaticResult:
     """Converged load steps. lam [ns] load factors (step 0 is the unloaded reference); q [ns, n_nodes, 3];
-    resultants [ns, n_elements, 3] (N, Q, M); newton_iterations [ns]."""
+    resultants [ns, n_elements, 3] (N, Q, M); newton_iterations [ns]; status "completed", or "interrupted"
+    when ``should_stop`` ended the analysis early."""
 
     lam: np.ndarray
     q: np.ndarray
     resultants: np.ndarray
     newton_iterations: np.ndarray
     info: dict
+    status: str = "completed"
 
     @property
     def final(self) -> np.ndarray:
         """Final configuration [n_nodes, 3]."""
         return self.q[-1]
+
+
+@dataclass(frozen=True)
+class StaticStep:
+    """One converged step of a static analysis, as handed to ``on_step`` the moment it converges.
+
+    index: 0 for the reference state, then 1, 2, ...; lam: load factor; q [n_nodes, 3]: x, y (m), θ (rad);
+    resultants [n_elements, 3]: N, Q (N), M (N·m); newton_iterations; for a traced path also arc (the
+    step's arc length or controlled increment, 0 for step 0), monitor (node, dof name) or None, and
+    displacement (the monitored dof minus its reference value, m or rad)."""
+
+    index: int
+    lam: float
+    q: np.ndarray
+    resultants: np.ndarray
+    newton_iterations: int
+    arc: float | None = None
+    monitor: tuple[int, str] | None = None
+    displacement: float | None = None
+
+
+#: ``on_step`` callback of the static solvers: called with each converged step, in order.
+OnStep = Callable[[StaticStep], None]
 
 
 def solve_static(
@@ -41,12 +67,17 @@ def solve_static(
     time: float | None = None,
     max_cutbacks: int = 8,
     solver: str = "auto",
+    on_step: OnStep | None = None,
+    should_stop: Callable[[], bool] | None = None,
 ) -> StaticResult:
     """Load stepping in ``n_steps`` equal increments of λ. The reference load is the sum of the loads and
     gravity, each load times its time function at ``time`` when given (otherwise time functions are
     ignored). Prescribed dofs take their values at ``time`` (or 0) and are not scaled by λ.
     A load step whose Newton iteration fails is halved, up to ``max_cutbacks`` times (logged); if it still
-    fails, the :class:`NewtonFailure` raised carries the converged steps as ``result`` (a StaticResult)."""
+    fails, the :class:`NewtonFailure` raised carries the converged steps as ``result`` (a StaticResult).
+    ``on_step(step)`` receives every converged step (a :class:`StaticStep`, the reference state first) as it
+    converges (the CLI streams them to ``results.nc``); ``should_stop()`` is polled after each step and a
+    true value ends the analysis there with ``status`` "interrupted"."""
     check_int("n_steps", n_steps, minimum=1)
     check_int("max_cutbacks", max_cutbacks, minimum=0)
     if time is not None:
@@ -60,7 +91,8 @@ def solve_static(
     free = asm.free
     q, _ = model.initial_state()
     q[asm.constrained] = asm.constrained_values(0.0 if time is None else time)
-    lams, qs, its = [0.0], [q.copy()], [0]
+    steps = _Steps(asm, on_step)
+    steps.add(0.0, q, 0)
 
     def make_fun(lam):
         fe = lam * f_ref
@@ -98,7 +130,7 @@ def solve_static(
                 failure = NewtonFailure(
                     f"static load step to λ = {target:.6g} failed after {depth} cut-backs: {exc}", exc.info
                 )
-                failure.result = _result(asm, lams, qs, its, depth)  # the steps computed, kept
+                failure.result = steps.result(depth)  # the steps computed, kept
                 raise failure from exc
             depth += 1
             dlam *= 0.5
@@ -107,19 +139,38 @@ def solve_static(
         q = q.copy()
         q[free] = x
         lam = target
-        lams.append(lam)
-        qs.append(q.copy())
-        its.append(info.iterations)
-    return _result(asm, lams, qs, its, depth)
+        steps.add(lam, q, info.iterations)
+        if should_stop is not None and should_stop():
+            log.warning("static analysis interrupted after %d steps at λ = %.6g", len(steps.lams) - 1, lam)
+            return steps.result(depth, "interrupted")
+    return steps.result(depth)
 
 
-def _result(asm: Assembly, lams: list, qs: list, its: list, cutbacks: int) -> StaticResult:
-    q_arr = np.array([asm.nodal(qq) for qq in qs])
-    res = np.array([asm.resultants(qq) for qq in qs])
-    return StaticResult(
-        lam=np.array(lams),
-        q=q_arr,
-        resultants=res,
-        newton_iterations=np.array(its),
-        info={"cutbacks": cutbacks},
-    )
+class _Steps:
+    """The converged steps of a load stepping, each handed to ``on_step`` as it is added (internal)."""
+
+    def __init__(self, asm: Assembly, on_step: OnStep | None):
+        self.asm, self.on_step = asm, on_step
+        self.lams: list[float] = []
+        self.qs: list[np.ndarray] = []
+        self.res: list[np.ndarray] = []
+        self.its: list[int] = []
+
+    def add(self, lam: float, q: np.ndarray, iterations: int) -> None:
+        nodal, res = self.asm.nodal(q), self.asm.resultants(q)
+        self.lams.append(lam)
+        self.qs.append(nodal)
+        self.res.append(res)
+        self.its.append(iterations)
+        if self.on_step is not None:
+            self.on_step(StaticStep(len(self.lams) - 1, float(lam), nodal, res, int(iterations)))
+
+    def result(self, cutbacks: int, status: str = "completed") -> StaticResult:
+        return StaticResult(
+            lam=np.array(self.lams),
+            q=np.array(self.qs),
+            resultants=np.array(self.res),
+            newton_iterations=np.array(self.its),
+            info={"cutbacks": cutbacks},
+            status=status,
+        )

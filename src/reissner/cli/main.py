@@ -408,8 +408,11 @@ STATIC_STATUS = {
 
 
 def _run_static(args, mf, out: Path, attrs: dict, static_summary, stdout) -> int:
+    """Run a static analysis, streaming each converged step to ``results.nc`` (docs/robustness.md)."""
+    import signal
+
     from reissner.cli.console import show, stderr
-    from reissner.io.dataset import write_static
+    from reissner.io.netcdf import StaticWriter
     from reissner.solvers.newton import NewtonFailure
 
     a = mf.analysis
@@ -418,34 +421,63 @@ def _run_static(args, mf, out: Path, attrs: dict, static_summary, stdout) -> int
         if args.max_cutbacks < 0:
             raise BadInput(f"--max-cutbacks: must be >= 0, got {args.max_cutbacks}")
         overrides["max_cutbacks"] = args.max_cutbacks
+    # the planned number of steps (a path's results file records the steps made when it is closed)
+    planned = a.n_steps if a.kind == "static" else a.path.get("n_steps", a.path.get("max_steps", 200))
+    writer = StaticWriter(
+        out / "results.nc",
+        info={"n_steps": planned, "analysis": a.kind},
+        attrs=attrs,
+        model=mf.model,
+        sync_every=mf.output.sync_every,
+    )
+    stop = {"signal": None}
+
+    def on_signal(signum, frame):  # finish the current step, close the file
+        stop["signal"] = signum
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     wall0 = time.perf_counter()
+    failed = None
     try:
         with stderr.status(STATIC_STATUS[a.kind].format(a=a), spinner="dots") if not args.quiet else _null():
-            static = a.solve_static(mf.model, **overrides)
+            static = a.solve_static(
+                mf.model,
+                on_step=writer.write_step,
+                should_stop=lambda: stop["signal"] is not None,
+                **overrides,
+            )
     except NewtonFailure as exc:
         failed, static = str(exc), getattr(exc, "result", None)  # the steps computed, if any
+    except ValueError as exc:
+        writer.close("failed", str(exc))
+        raise BadInput(f"{mf.source}: {exc}") from None
+    except OSError as exc:
+        _close_failed(writer, exc)
+        raise _cannot_write(exc, writer.path) from None
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    wall = time.perf_counter() - wall0
+    try:
         if static is None:
+            writer.close("failed", failed)
             stderr.print(f"[red]static analysis failed[/]: {show(failed)}", soft_wrap=True)
             return EXIT_FAILED
-    except ValueError as exc:
-        raise BadInput(f"{mf.source}: {exc}") from None
-    else:
-        failed = None
-    wall = time.perf_counter() - wall0
-    # a path (arc length, displacement control) records its own number of steps and its monitored dof
-    monitor = getattr(static, "monitor", None)
-    info = {"n_steps": a.n_steps if a.kind == "static" else len(static.lam) - 1, "analysis": a.kind}
-    if monitor is not None:
-        attrs = {**attrs, "path_node": monitor[0], "path_dof": monitor[1]}
-    try:
-        write_static(out / "results.nc", static, mf.model, attrs, info=info)
+        ns = len(static.lam)
+        if static.status == "interrupted":
+            message = f"interrupted after {ns - 1} steps at lambda = {float(static.lam[-1]):.6g}"
+            writer.close("interrupted", message)
+            stderr.print(f"[yellow]static analysis {message}[/]; results so far in {show(out)}")
+            return 128 + int(stop["signal"] or signal.SIGINT)
         if failed:
-            _mark_failed(out / "results.nc", failed)
+            writer.close("failed", failed)
+        else:
+            writer.close("completed", f"{ns - 1} load steps to lambda = {float(static.lam[-1]):.6g}")
     except OSError as exc:
-        raise _cannot_write(exc, out / "results.nc") from None
+        raise _cannot_write(exc, writer.path) from None
     if not args.no_plots:
         _plots(out)
-        if monitor is not None:
+        if getattr(static, "monitor", None) is not None:
             from reissner.analysis.arclength import plot_path
 
             plot_path(static, out / "path.png", title=mf.model.name)
@@ -455,15 +487,6 @@ def _run_static(args, mf, out: Path, attrs: dict, static_summary, stdout) -> int
         stderr.print(f"[red]static analysis failed[/]: {show(failed)}", soft_wrap=True)
         return EXIT_FAILED
     return EXIT_OK
-
-
-def _mark_failed(path: Path, message: str) -> None:
-    """Set ``status = "failed"`` and ``message`` of a written static results file."""
-    import netCDF4
-
-    with netCDF4.Dataset(path, "a") as ds:
-        ds.setncattr("status", "failed")
-        ds.setncattr("message", message)
 
 
 class _null:

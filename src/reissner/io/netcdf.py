@@ -41,6 +41,7 @@ from reissner.io import results_schema as R
 
 __all__ = [
     "NetCDFWriter",
+    "StaticWriter",
     "FileState",
     "file_state",
     "package_version",
@@ -316,6 +317,128 @@ class NetCDFWriter:
         return self._n
 
 
+class StaticWriter(NetCDFWriter):
+    """Stream the steps of a static analysis (load stepping, displacement control, arc length) to ``path``
+    as they converge: pass :meth:`write_step` as the solver's ``on_step``.
+
+    The file of :func:`reissner.io.dataset.static_to_dataset`, with ``step`` the unlimited dimension:
+    ``step`` and ``load_factor`` [step]; ``x, y, theta`` [step, node]; ``N, Q, M`` [step, element];
+    ``newton_iterations`` [step]; for a path ``arc_length`` [step] and, with a monitored dof,
+    ``path_displacement`` [step]; the geometry as in the dynamic file. Created at the first step (the
+    reference state), it follows the dynamic writer's rules: records synced every ``sync_every`` steps or
+    ``sync_seconds``, then ``n_records``; ``status`` "running" until :meth:`close`. ``info``: global
+    attributes of :func:`global_attributes` (``model_name``, ``analysis``, ``n_steps`` the planned steps;
+    :meth:`close` sets it to the steps made)."""
+
+    def __init__(self, path: str | Path, *, info: dict, attrs: dict | None = None, model=None, **kw):
+        super().__init__(path, attrs=attrs, model=model, **kw)
+        if model is None:
+            raise ValueError("StaticWriter needs the model (its geometry is stored)")
+        self.info = dict(info)
+
+    def open(self, info: dict | None = None) -> None:  # noqa: ARG002 - created at the first step
+        raise RuntimeError("StaticWriter creates its file at the first write_step")
+
+    def _create_static(self, first) -> None:
+        import netCDF4
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        model = self.model
+        ds = netCDF4.Dataset(self.path, "w", format=FORMAT)
+        self._ds = ds
+        nn, ne = model.n_nodes, model.n_elements
+        ds.createDimension("step", None)
+        ds.createDimension("node", nn)
+        ds.createDimension("element", ne)
+        ds.createDimension("end", 2)
+        attrs = global_attributes({"model_name": model.name, "analysis": "static", **self.info}, self.attrs)
+        attrs["n_steps"] = np.int32(self.info.get("n_steps", 0))  # rewritten in place by close()
+        if first.monitor is not None:  # the monitored (or controlled) dof of a path
+            attrs["path_node"], attrs["path_dof"] = np.int32(first.monitor[0]), str(first.monitor[1])
+        attrs["status"] = "running".ljust(STATUS_WIDTH)
+        attrs["message"] = "".ljust(MESSAGE_WIDTH)
+        attrs["n_records"] = np.int32(0)
+        ds.setncatts(attrs)
+        self._path_vars = first.arc is not None
+        self._monitor = first.monitor
+
+        def var(name, dtype, dims, data=True):
+            v = ds.createVariable(name, dtype, dims, fill_value=False if dtype == "i4" else np.nan)
+            v.units = R.units(name)
+            v.long_name = R.LONG_NAMES.get(name, name)
+            if data:  # read back with load_factor as a coordinate, as xarray writes it
+                v.coordinates = "load_factor"
+            return v
+
+        var("step", "i4", ("step",), data=False)
+        var("load_factor", "f8", ("step",), data=False)
+        var("node", "i4", ("node",), data=False)[:] = np.arange(nn, dtype=np.int32)
+        var("element", "i4", ("element",), data=False)[:] = np.arange(ne, dtype=np.int32)
+        for name, (key, _) in R.NODE_VARIABLES.items():
+            if key == "q":
+                var(name, "f8", ("step", "node"))
+        for name in R.ELEMENT_VARIABLES:
+            var(name, "f8", ("step", "element"))
+        var("newton_iterations", "i4", ("step",))
+        if self._path_vars:
+            var("arc_length", "f8", ("step",))
+        if self._monitor is not None:
+            var("path_displacement", "f8", ("step",)).units = "rad" if self._monitor[1] == "theta" else "m"
+        xy = model.reference_positions
+        var("x0", "f8", ("node",), data=False)[:] = xy[:, 0]
+        var("y0", "f8", ("node",), data=False)[:] = xy[:, 1]
+        var("connectivity", "i4", ("element", "end"), data=False)[:] = np.asarray(model.connectivity)
+        if model.members:
+            member_of = np.zeros(ne, dtype=np.int32)
+            for k, member in enumerate(model.members):
+                member_of[list(member.elements)] = k
+            v = var("element_member", "i4", ("element",), data=False)
+            v[:] = member_of
+            v.members = json.dumps([m.name for m in model.members])
+        self._n = 0
+        ds.sync()
+        self.n_synced = 0
+        self._last_sync = _time.monotonic()
+        log.info("streaming static results to %s", self.path)
+
+    def write_step(self, step) -> None:
+        """Append one converged :class:`reissner.analysis.static.StaticStep` (creating the file at the
+        first); sync every ``sync_every`` steps or ``sync_seconds``."""
+        if self._ds is None:
+            if self._n:
+                raise RuntimeError(f"{self.path} is closed")
+            self._create_static(step)
+        ds, i = self._ds, self._n
+        ds["step"][i] = step.index
+        ds["load_factor"][i] = step.lam
+        q = np.asarray(step.q)
+        for name, (key, col) in R.NODE_VARIABLES.items():
+            if key == "q":
+                ds[name][i, :] = q[:, col]
+        res = np.asarray(step.resultants)
+        for name, col in R.ELEMENT_VARIABLES.items():
+            ds[name][i, :] = res[:, col]
+        ds["newton_iterations"][i] = int(step.newton_iterations)
+        if self._path_vars:
+            ds["arc_length"][i] = step.arc
+        if self._monitor is not None:
+            ds["path_displacement"][i] = step.displacement
+        self._n += 1
+        _crash_point("write")
+        self._since_sync += 1
+        if self._since_sync >= self.sync_every or _time.monotonic() - self._last_sync >= self.sync_seconds:
+            self.sync()
+
+    def write(self, record: StepRecord) -> None:
+        raise RuntimeError("StaticWriter takes static steps: write_step")
+
+    def close(self, status: str, message: str = "") -> None:
+        """Record the steps made (``n_steps``), the final ``status`` and ``message``, and close the file."""
+        if self._ds is not None and self._n:
+            self._ds.setncattr("n_steps", np.int32(self._n - 1))  # same type and size: no header growth
+        super().close(status, message)
+
+
 # ====================================================================================== file completeness
 @dataclass(frozen=True)
 class FileState:
@@ -433,7 +556,8 @@ def file_state(path: str | Path) -> FileState:
 
 #: Test hook: ``REISSNER_CRASH_AT=NAME`` or ``NAME:K`` SIGKILLs this process at the K-th (default first)
 #: pass through the point NAME of the writer ("resume-opened", "resume-truncated", "write",
-#: "sync-records", "close"), so that tests can kill a run at an exact phase.
+#: "sync-records", "close"), so that tests can kill a run at an exact phase; ``NAME:K:INT`` (or another
+#: signal name) sends that signal instead, once.
 _CRASH_COUNTS: dict[str, int] = {}
 
 
@@ -444,9 +568,13 @@ def _crash_point(name: str) -> None:
     spec = _CRASH_AT
     if not spec:
         return
-    target, _, count = spec.partition(":")
+    target, _, rest = spec.partition(":")
     if target != name:
         return
+    count, _, signame = rest.partition(":")
     _CRASH_COUNTS[name] = _CRASH_COUNTS.get(name, 0) + 1
-    if _CRASH_COUNTS[name] >= int(count or 1):
+    if signame:
+        if _CRASH_COUNTS[name] == int(count or 1):
+            os.kill(os.getpid(), getattr(signal, f"SIG{signame}"))
+    elif _CRASH_COUNTS[name] >= int(count or 1):
         os.kill(os.getpid(), signal.SIGKILL)
