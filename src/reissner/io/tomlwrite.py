@@ -6,11 +6,10 @@ with this, and the fuzz tests their generated documents. NaN and ±inf are writt
 
 from __future__ import annotations
 
-import json
 import math
 from typing import Any
 
-__all__ = ["dumps", "toml_value"]
+__all__ = ["dumps", "toml_value", "toml_string"]
 
 
 def dumps(data: dict[str, Any]) -> str:
@@ -20,7 +19,29 @@ def dumps(data: dict[str, Any]) -> str:
 
 def toml_key(key: str) -> str:
     """A quoted key (always valid)."""
-    return json.dumps(str(key))
+    return toml_string(str(key))
+
+
+#: Characters a TOML basic string must escape: the quote, the backslash and the control characters but tab.
+_ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
+
+
+def toml_string(text: str) -> str:
+    """A TOML basic string. Every character but the quote, the backslash and the control characters (which
+    are escaped) is written as itself, so that characters beyond U+FFFF stay single characters (JSON's
+    surrogate-pair escapes are not valid TOML); TypeError for a lone surrogate, which no TOML file holds."""
+    out = []
+    for ch in text:
+        code = ord(ch)
+        if ch in _ESCAPES:
+            out.append(_ESCAPES[ch])
+        elif (code < 0x20 and ch != "\t") or code == 0x7F:
+            out.append(f"\\u{code:04x}")
+        elif 0xD800 <= code <= 0xDFFF:
+            raise TypeError(f"cannot write the lone surrogate U+{code:04X} of {text!r} as TOML")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
 
 
 def toml_value(v: Any) -> str:
@@ -36,7 +57,7 @@ def toml_value(v: Any) -> str:
             return "inf" if v > 0 else "-inf"
         return repr(v)
     if isinstance(v, str):
-        return json.dumps(v)
+        return toml_string(v)
     if isinstance(v, dict):
         return "{ " + ", ".join(f"{toml_key(k)} = {toml_value(x)}" for k, x in v.items()) + " }"
     if isinstance(v, list | tuple):
