@@ -2,7 +2,7 @@
 error (a ModelFileError naming the file and the key path of each problem; exit 2 in the CLI).
 
 In CI a fixed draw: 300 documents through the parser and the solvers, 100 model files through
-``reissner check`` (about 10 s together on one core); the ``slow`` variants (``python -m pytest -m slow``)
+``reissner check`` (with the API and TOML-writer fuzz, about 15 s on one core); the ``slow`` variants (``python -m pytest -m slow``)
 draw 2 500 and 1 000 fresh ones (about a minute)."""
 
 import io
@@ -22,6 +22,7 @@ from reissner.cli.main import main
 from reissner.io import ModelFileError
 from reissner.io.modelfile import parse_model
 from reissner.io.tomlwrite import dumps
+from reissner.model.model import Model
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 BASES = [tomllib.loads(p.read_text()) for p in sorted(EXAMPLES.glob("*.toml"))]
@@ -244,7 +245,8 @@ def test_fuzzed_check_command_long(cli_dir, doc):
 @settings(max_examples=200, deadline=None, database=None, derandomize=True)
 @given(
     EA=st.floats(allow_nan=True, allow_infinity=True),
-    n=st.integers(-5, 3 * 10**6),
+    # element counts near the limits; models of 10^5..10^6 elements would take seconds each to build
+    n=st.one_of(st.integers(-5, 60), st.sampled_from([10**4, Model.MAX_ELEMENTS + 1, 3 * 10**6])),
     dt=st.floats(allow_nan=True, allow_infinity=True),
     x=st.floats(allow_nan=True, allow_infinity=True),
 )
