@@ -2,8 +2,8 @@
 error (a ModelFileError naming the file and the key path of each problem; exit 2 in the CLI).
 
 In CI a fixed draw: 300 documents through the parser and the solvers, 100 model files through
-``reissner check`` (with the API and TOML-writer fuzz, about 15 s on one core); the ``slow`` variants (``python -m pytest -m slow``)
-draw 2 500 and 1 000 fresh ones (about a minute)."""
+``reissner check`` (with the API and TOML-writer fuzz, about 15 s on one core); the ``slow`` variants
+(``python -m pytest -m slow``) draw 2 500 and 1 000 fresh ones (about a minute)."""
 
 import io
 import json
