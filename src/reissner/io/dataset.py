@@ -3,7 +3,7 @@
 
 - :func:`result_to_dataset`: an in-memory :class:`reissner.Result` of a dynamic run.
 - :func:`static_to_dataset`: a :class:`reissner.StaticResult` (dimension ``step``, coordinate
-  ``load_factor``), written by :func:`write_static`.
+  ``load_factor``): the contents of the file :class:`reissner.io.netcdf.StaticWriter` streams.
 - :func:`open_results`: read a results directory or file back (loaded into memory, file closed).
 """
 
@@ -17,13 +17,12 @@ import numpy as np
 
 from reissner.io import results_schema as R
 from reissner.io.errors import ResultsFileError
-from reissner.io.netcdf import FORMAT, file_state, global_attributes
+from reissner.io.netcdf import file_state, global_attributes
 from reissner.io.runlock import writer_of
 
 __all__ = [
     "result_to_dataset",
     "static_to_dataset",
-    "write_static",
     "open_results",
     "results_path",
     "integrator_parameters",
@@ -134,16 +133,6 @@ def static_to_dataset(static, model, attrs: dict | None = None, info: dict | Non
     ds.attrs["message"] = f"{ns - 1} load steps to lambda = {float(static.lam[-1]):.6g}"
     ds.attrs["n_records"] = np.int32(ns)
     return ds
-
-
-def write_static(
-    path: str | Path, static, model, attrs: dict | None = None, info: dict | None = None
-) -> Path:
-    """Write :func:`static_to_dataset` to ``path`` (netCDF-3 64-bit offset, like the dynamic file)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    static_to_dataset(static, model, attrs, info).to_netcdf(path, format=FORMAT, engine="netcdf4")
-    return path
 
 
 def results_path(path: str | Path) -> Path:

@@ -18,6 +18,9 @@ dimension, so the records after it stay in the file, ignored, until overwritten)
 A kill at any instant leaves a file whose ``n_records`` first records are valid and hold the checkpoint's
 step, which is all a further resume needs; memory does not grow with the records kept.
 
+Static analyses stream through :class:`StaticWriter` by the same rules, over an unlimited ``step``
+dimension.
+
 netCDF-3 has no 64-bit integers; indices and iteration counts are stored as int32.
 """
 
