@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -219,3 +220,16 @@ def test_cli_runs_a_sweep(tmp_path, capsys):
     assert "2 completed" in out and "sweep.parquet" in out
     assert (tmp_path / "out" / "lines.png").exists()
     assert not math.isnan(float(load_sweep(path).cases[0].parameters["analysis.dt"]))
+
+
+def test_a_sweep_into_a_locked_out_exits_2_naming_the_holder(tmp_path, capsys):
+    from reissner.io.runlock import RunLock
+
+    path = _write(tmp_path, '[grid]\n"analysis.dt" = [0.05]\n' + METRICS)
+    out = tmp_path / "out"
+    with RunLock(out, "reissner run other.toml"):  # another run writes this directory
+        code = cli.main([str(path), "--out", str(out), "--serial", "--quiet"])
+    err = capsys.readouterr().err.replace("\n", " ")
+    assert code == 2
+    assert "in use by another reissner run" in err and f"pid {os.getpid()}" in err
+    assert not (out / "sweep.parquet").exists()

@@ -51,8 +51,8 @@ def _arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the subcommand; returns the exit code (0 all completed, 1 some case failed, 2 bad input)."""
-    from reissner.cli.console import stderr, stdout
-    from reissner.sweeps import SweepFileError, load_sweep, run_sweep
+    from reissner.cli.console import stderr
+    from reissner.sweeps import SweepFileError, load_sweep
 
     def bad(text: str) -> int:
         from rich.markup import escape
@@ -77,6 +77,22 @@ def run(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         return bad(f"--out {out}: cannot create the output directory ({exc.strerror})")
+    from reissner.io.runlock import DirectoryLocked, RunLock
+
+    try:  # one writer per output directory, as for `reissner run` (docs/robustness.md)
+        lock = RunLock(out, f"reissner sweep {args.sweep}").acquire()
+    except DirectoryLocked as exc:
+        return bad(f"--out {out}: {exc}")
+    try:
+        return _run_locked(args, sweep, out, bad)
+    finally:
+        lock.release()
+
+
+def _run_locked(args: argparse.Namespace, sweep, out: Path, bad) -> int:
+    from reissner.cli.console import stdout
+    from reissner.sweeps import run_sweep
+
     n = len(sweep.all_cases)
     if not args.quiet:
         where = "in this process" if args.serial else (args.scheduler or "a LocalCluster")
