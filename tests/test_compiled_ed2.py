@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import reissner
+from oracle import reference_assembly
 from reissner.assembly import Assembly
 from reissner.integrators import EnergyDecaying2, State
 from reissner.model.library import flying_beam
@@ -32,7 +33,7 @@ MODELS = {"flying": lambda rng: flying_beam(6), "pinned": prescribed_model}
 def test_compiled_step_agrees_with_python_step_and_numpy_kernel(rng, which, alpha, beta):
     model = MODELS[which](rng)
     fast = Assembly(model)
-    ref = Assembly(model, kernel="numpy")
+    ref = reference_assembly(model)
     integ = EnergyDecaying2(alpha, beta)
     q, v = model.initial_state()
     v[fast.free] = rng.normal(0, 0.5, fast.free.size)
@@ -108,7 +109,7 @@ def test_python_path_gives_the_same_run():
     model = flying_beam(6)
     integ = EnergyDecaying2.from_rho_inf(0.5)
     r = reissner.simulate(model, integ, dt=0.1, t_end=4.0, save_every=40)
-    asm = Assembly(model, kernel="numpy")
+    asm = reference_assembly(model)
     q, v = model.initial_state()
     state = State(0.0, q, v)
     for _ in range(40):
@@ -120,8 +121,7 @@ def test_python_path_gives_the_same_run():
 def test_compiled_step_reports_newton_failure_like_the_python_step():
     model = flying_beam(10)
     few = reissner.NewtonOptions(max_iterations=1, continuation=False)
-    for kernel in ("numba", "numpy"):
-        asm = Assembly(model, kernel=kernel)
+    for asm in (Assembly(model), reference_assembly(model)):
         q, v = model.initial_state()
         with pytest.raises(reissner.NewtonFailure, match="did not converge in 1 iterations") as err:
             EnergyDecaying2().step(asm, State(0.0, q, v), 0.5, few)

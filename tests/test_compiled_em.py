@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import reissner
+from oracle import reference_assembly
 from reissner.assembly import Assembly
 from reissner.integrators import EnergyMomentum, State
 from reissner.model.library import flying_beam
@@ -34,7 +35,7 @@ MODELS = {"flying": lambda rng: flying_beam(6), "pinned": pinned_model, "driven"
 def test_compiled_step_agrees_with_python_step_and_numpy_kernel(rng, which):
     model = MODELS[which](rng)
     fast = Assembly(model)
-    ref = Assembly(model, kernel="numpy")
+    ref = reference_assembly(model)
     integ = EnergyMomentum()
     q, v = model.initial_state()
     v[fast.free] = rng.normal(0, 0.5, fast.free.size)
@@ -87,7 +88,7 @@ def test_python_path_gives_the_same_run():
     """The compiled loop against manual Python steps (the numpy reference element) over a whole run."""
     model = flying_beam(6)
     r = reissner.simulate(model, EnergyMomentum(), dt=0.1, t_end=4.0, save_every=40)
-    asm = Assembly(model, kernel="numpy")
+    asm = reference_assembly(model)
     q, v = model.initial_state()
     state = State(0.0, q, v)
     for _ in range(40):
@@ -105,7 +106,7 @@ def test_guard_failure_of_the_compiled_solve_restarts_from_ec(caplog):
     m = reissner.Model("free-free random")
     sec = reissner.Section(EA=1e4, GA=1e4, EI=100.0, rhoA=1.0, rhoI=10.0)
     m.add_member((0.0, 0.0), (10.0, 0.0), 10, sec)
-    fast, ref = Assembly(m), Assembly(m, kernel="numpy")
+    fast, ref = Assembly(m), reference_assembly(m)
     s = np.linspace(0.0, 10.0, 11)
     q, _ = m.initial_state()
     amp = rng.uniform(0.5, 1.5)

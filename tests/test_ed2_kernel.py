@@ -4,6 +4,8 @@ differences, its α = 0 limit (plain EC half-steps) and the element energy ident
 import numpy as np
 import pytest
 
+from oracle import reference_assembly
+from oracle.energy_decaying2 import ed2_element_block as oracle_ed2_block
 from reissner.assembly import Assembly
 from reissner.elements.energy_decaying2_numba import (
     ed2_dissipation,
@@ -13,7 +15,6 @@ from reissner.elements.energy_decaying2_numba import (
 from reissner.elements.linear import strain_energy
 from reissner.elements.linear_numba import algorithmic_force_compiled, element_properties
 from reissner.integrators import EnergyDecaying2, State
-from reissner.integrators.energy_decaying2 import _increment_operator, _ShiftedEC, _strains
 
 from conftest import random_configuration, random_model
 
@@ -21,26 +22,8 @@ ALPHAS = [0.0, 0.05, 0.3]
 
 
 def numpy_block(asm, qn, qa, qb, alpha):
-    """The element block of ``EnergyDecaying2.residual`` (numpy pieces, its K construction)."""
-    data = asm.elements
-    ec = _ShiftedEC(asm)
-    Sn, Sa, Sb = _strains(data, qn), _strains(data, qa), _strains(data, qb)
-    dS = Sb - 2.0 * Sa + Sn
-    out_a = ec(qn, qa, alpha * dS, 0.0, True)
-    out_b = ec(qa, qb, -alpha * dS, 0.0, True)
-    Kb1 = ec(qa, qb, -alpha * dS, 1.0, True).tangent
-    C = np.column_stack([data.EA, data.GA, data.EI])
-    LBa, LBb = _increment_operator(data, qn, qa), _increment_operator(data, qa, qb)
-    L = data.length[:, None, None]
-    CdSa = C[:, :, None] * _increment_operator(data, qa, qa) / L
-    CdSb = C[:, :, None] * _increment_operator(data, qb, qb) / L
-    tA = lambda B, M: np.einsum("eki,ekj->eij", B, M)  # noqa: E731
-    K = np.empty((data.n_elements, 12, 12))
-    K[:, 0:6, 0:6] = out_a.tangent + 2.0 * alpha * tA(LBa, CdSa)
-    K[:, 0:6, 6:12] = -alpha * tA(LBa, CdSb)
-    K[:, 6:12, 0:6] = (Kb1 - out_b.tangent) - 2.0 * alpha * tA(LBb, CdSa)
-    K[:, 6:12, 6:12] = out_b.tangent + alpha * tA(LBb, CdSb)
-    return out_a.force, out_b.force, K, out_a.stress, out_b.stress, dS
+    """The element block of the oracle (numpy EC elements with shifted stresses, its K construction)."""
+    return oracle_ed2_block(asm.elements, qn, qa, qb, alpha)
 
 
 def random_stages(rng, model, asm, increment=0.3, rotation_increment=1.5):
@@ -62,7 +45,7 @@ def relative_error(A, B):
 @pytest.mark.parametrize("alpha", ALPHAS)
 def test_agrees_with_the_numpy_element_block(rng, curved, alpha):
     model = random_model(rng, n_elements=8, curved=curved)
-    asm = Assembly(model, kernel="numpy")
+    asm = reference_assembly(model)
     props = element_properties(asm.elements)
     for _ in range(3):
         qn, qa, qb = random_stages(rng, model, asm)
@@ -79,7 +62,7 @@ def test_agrees_with_the_numpy_element_block(rng, curved, alpha):
 def test_element_kernel_writes_the_requested_rows(rng):
     """The per-element call: element e of props for row i of the configurations, outputs at row o."""
     model = random_model(rng, n_elements=5)
-    asm = Assembly(model, kernel="numpy")
+    asm = reference_assembly(model)
     props = element_properties(asm.elements)
     qn, qa, qb = random_stages(rng, model, asm)
     fa, fb, K, sa, sb, dS = ed2_element_block(props, qn, qa, qb, 0.05)
@@ -103,7 +86,7 @@ def test_agrees_with_the_assembled_step_residual(rng, alpha, beta):
     difference of the two matrices is the configuration-independent inertia part)."""
     model = random_model(rng, n_elements=6)
     model.fix(0, ("x", "theta"))
-    asm = Assembly(model, kernel="numpy")
+    asm = reference_assembly(model)
     props = element_properties(asm.elements)
     integ = EnergyDecaying2(alpha, beta)
     system, _ = integ.stage_system(asm)

@@ -6,10 +6,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import reissner
+from oracle import reference_assembly
+from oracle.linear import algorithmic_force
 from reissner.assembly import Assembly
-from reissner.elements.linear import algorithmic_force, strain_energy
+from reissner.elements.linear import strain_energy
 from reissner.integrators import State
-from reissner.model.library import flying_beam
 
 from conftest import random_configuration, random_model
 
@@ -170,8 +171,8 @@ def test_consistent_mass_reproduces_mass_and_rotary_inertia(rng):
 @pytest.mark.parametrize("alpha, s", [(0.0, 0.0), (0.15, 0.0), (0.0, 1.0)])
 def test_compiled_kernel_agrees_with_numpy_reference(rng, alpha, s):
     model = random_model(rng, n_elements=9)
-    asm = Assembly(model, kernel="numba")
-    ref = Assembly(model, kernel="numpy")
+    asm = Assembly(model)
+    ref = reference_assembly(model)
     qa = random_configuration(rng, model, rotation_span=30.0)
     qb = qa if s == 1.0 else qa + rng.normal(0, 0.3, qa.size)
     fn = asm.algorithmic if s == 0.0 else (lambda a, b, al: asm.internal(b))
@@ -181,8 +182,3 @@ def test_compiled_kernel_agrees_with_numpy_reference(rng, alpha, s):
     assert relative_error(o1.tangent, o2.tangent) <= 1e-12
     assert relative_error(o1.stress, o2.stress) <= 1e-12
     np.testing.assert_allclose(o1.dstrain, o2.dstrain, rtol=0, atol=1e-14)
-
-
-def test_kernel_choice_is_validated():
-    with pytest.raises(ValueError, match="kernel must be 'numba' or 'numpy', got 'fortran'"):
-        Assembly(flying_beam(2), kernel="fortran")

@@ -7,13 +7,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba import njit
 
-from reissner.elements.energy_momentum import cayley_angle, em_force
+from oracle.energy_momentum import em_force
+from oracle.linear import algorithmic_force
+from reissner.elements.energy_momentum import cayley_angle
 from reissner.elements.energy_momentum_numba import (
     em_element_kernel,
     em_force_compiled,
     em_force_compiled_full,
 )
-from reissner.elements.linear import ElementData, algorithmic_force, element_strains, strain_energy
+from reissner.elements.linear import ElementData, element_strains, strain_energy
 from reissner.elements.linear_numba import element_properties
 
 KINDS = ["zero", "tiny", "series", "equal", "translation", "large", "far", "mixed"]

@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 import reissner
+from oracle.energy_momentum import em_force
 from reissner.assembly import Assembly
-from reissner.elements.energy_momentum import cayley_angle, em_force
+from reissner.elements.energy_momentum import cayley_angle
 from reissner.elements.linear import element_strains, strain_energy
 from reissner.integrators import EnergyMomentum, State, make_integrator
 from reissner.model.library import flying_beam

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import reissner
+from oracle import reference_assembly
 from reissner.assembly import Assembly
 from reissner.integrators import State
 from reissner.model.library import flying_beam
@@ -56,8 +57,8 @@ def test_compiled_step_with_follower_loads_agrees_with_the_vectorised_step(rng, 
     """Same iterates to round-off and the same Newton iteration counts (so the compiled follower tangent
     is the vectorised one), work, reactions and dissipation to 1e-12."""
     model = follower_models(rng, which)
-    fast = Assembly(model, kernel="numba")
-    ref = Assembly(model, kernel="numpy")
+    fast = Assembly(model)
+    ref = reference_assembly(model)
     q, v = model.initial_state()
     v[fast.free] = rng.normal(0, 0.5, fast.free.size)
     state = integrator.init(ref, State(0.0, q, v))

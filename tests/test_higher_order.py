@@ -5,15 +5,16 @@ uses only the kernel (the elements are not yet wired into Model/Assembly)."""
 import numpy as np
 import pytest
 
+from oracle.higher_order import algorithmic_force_ho
+from oracle.linear import algorithmic_force
 from reissner.elements.higher_order import (
     LagrangeElementData,
-    algorithmic_force_ho,
     consistent_mass_ho,
     lagrange_basis,
     line_mesh,
     strain_energy_ho,
 )
-from reissner.elements.linear import ElementData, algorithmic_force, consistent_mass
+from reissner.elements.linear import ElementData, consistent_mass
 
 
 # ------------------------------------------------------------------------------------------ helpers

@@ -6,10 +6,12 @@ import numpy as np
 import pytest
 
 import reissner
+from oracle import reference_assembly
+from oracle.higher_order import algorithmic_force_ho
 from reissner import Model, Section
 from reissner.assembly import Assembly
 from reissner.assembly.compiled import compiled_model, compiled_reason
-from reissner.elements.higher_order import LagrangeElementData, algorithmic_force_ho
+from reissner.elements.higher_order import LagrangeElementData
 from reissner.elements.lagrange_numba import algorithmic_force_ho_compiled
 from reissner.integrators import State
 from reissner.model.timefunctions import RectangularPulse
@@ -110,8 +112,8 @@ MODELS = {"p2": (2, 2), "p3": (3, 3), "p1+p2": (1, 2, 1)}
 @pytest.mark.parametrize("which", list(MODELS))
 def test_compiled_higher_order_step_agrees_with_the_vectorised_step(rng, integrator, which):
     model = bent_model(MODELS[which])
-    fast = Assembly(model, kernel="numba")
-    ref = Assembly(model, kernel="numpy")  # the vectorised step with the numpy elements
+    fast = Assembly(model)
+    ref = reference_assembly(model)  # the vectorised step with the numpy elements
     assert compiled_reason(fast) is None and compiled_model(fast).hdofs.shape[0] > 0
     q, v = model.initial_state()
     v[fast.free] = rng.normal(0, 0.5, fast.free.size)

@@ -2,11 +2,14 @@
 loop's step of every compiled scheme (compiled model, scheme kernels, one compiled Newton) against the
 vectorised step with the numpy reference element, to 1e-12."""
 
+import copy
+
 import numpy as np
 import pytest
 from numba import njit
 
 import reissner
+from oracle import reference_assembly
 from reissner.assembly import Assembly
 from reissner.assembly.compiled import add_beams, add_springs, begin_matrix, gather_free, residual_norms
 from reissner.integrators import State, TwoPointScheme
@@ -68,8 +71,8 @@ def test_compiled_step_agrees_with_python_step_and_numpy_kernel(rng, integrator,
     """The compiled loop's step (compiled model, scheme kernels, one compiled Newton) against the
     vectorised step with the numpy reference element: same iterates to round-off."""
     model = flying_beam(6) if which == "flying" else pinned_model(rng)
-    fast = Assembly(model, kernel="numba")
-    ref = Assembly(model, kernel="numpy")
+    fast = Assembly(model)
+    ref = reference_assembly(model)
     q, v = model.initial_state()
     v[fast.free] = rng.normal(0, 0.5, fast.free.size)
     state = State(0.0, q, v)
@@ -85,11 +88,48 @@ def test_compiled_step_agrees_with_python_step_and_numpy_kernel(rng, integrator,
             np.testing.assert_allclose(s_fast.extra["a"], a_ref, rtol=0, atol=1e-8 * np.abs(a_ref).max())
 
 
+def vectorised(integrator):
+    """A copy of ``integrator`` of a subclass without kernels: its steps are the vectorised ones."""
+    plain = copy.copy(integrator)
+    plain.__class__ = type("Vectorised" + type(integrator).__name__, (type(integrator),), {})
+    return plain
+
+
+#: Every scheme with non-trivial parameters, the two with their own element functions included.
+ALL_SCHEMES = [*COMPILED_SCHEMES, reissner.EnergyMomentum(), reissner.EnergyDecaying2(alpha=0.1, beta=0.05)]
+
+
+@pytest.mark.parametrize("integrator", ALL_SCHEMES, ids=repr)
+@pytest.mark.parametrize("which", ["flying", "pinned", "order 2"])
+def test_vectorised_step_with_the_compiled_elements_agrees_with_the_oracle(rng, integrator, which):
+    """The vectorised step evaluates the compiled elements; on the oracle's assembly the numpy ones: the
+    same iterates to round-off, on linear and higher-order models."""
+    if which == "order 2" and isinstance(integrator, (reissner.EnergyMomentum, reissner.EnergyDecaying2)):
+        pytest.skip("derived for 2-node elements")
+    if which == "order 2":
+        model = reissner.Model("order 2")
+        sec = reissner.Section(EA=1e3, GA=5e2, EI=20.0, rhoA=1.0, rhoI=0.5)
+        model.add_member((0.0, 0.0), (2.0, 1.0), 3, sec, order=2)
+        model.fix(0, ("x", "y"))
+        model.add_nodal_load(4, fx=2.0, moment=0.5)
+    else:
+        model = flying_beam(6) if which == "flying" else pinned_model(rng)
+    integ = vectorised(integrator)
+    fast, ref = Assembly(model), reference_assembly(model)
+    q, v = model.initial_state()
+    v[fast.free] = rng.normal(0, 0.5, fast.free.size)
+    state = integ.init(ref, State(0.0, q, v))
+    for s_fast, i_fast, s_ref, i_ref in paired_steps(integ, fast, ref, state, 0.05, 4):
+        assert_steps_agree(
+            s_fast, i_fast, s_ref, i_ref, ("work", "dissipation_alpha", "dissipation_beta", "work_reactions")
+        )
+    assert i_fast.newton.iterations > 1
+
+
 def test_compiled_step_reports_newton_failure_like_the_python_step():
     model = flying_beam(10)
     few = reissner.NewtonOptions(max_iterations=1, continuation=False)
-    for kernel in ("numba", "numpy"):
-        asm = Assembly(model, kernel=kernel)
+    for asm in (Assembly(model), reference_assembly(model)):
         q, v = model.initial_state()
         with pytest.raises(reissner.NewtonFailure, match="did not converge in 1 iterations") as err:
             reissner.EnergyConserving().step(asm, State(0.0, q, v), 0.5, few)

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import reissner
+from oracle import reference_assembly
 from reissner.assembly import Assembly
 from reissner.integrators import State
 
@@ -300,8 +301,8 @@ def test_compiled_step_with_springs_agrees_with_the_python_step(integrator, whic
     spring force on a support would be ~1e8 times the tolerance)."""
     rng = np.random.default_rng(5)
     model = free_model_with_springs() if which == "free" else constrained_model_with_springs()
-    fast = Assembly(model, kernel="numba")
-    ref = Assembly(model, kernel="numpy")
+    fast = Assembly(model)
+    ref = reference_assembly(model)
     q, v = model.initial_state()
     v[fast.free] += rng.normal(0, 0.5, fast.free.size)
     state = integrator.init(ref, State(0.0, q, v))

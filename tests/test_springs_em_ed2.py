@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import reissner
+from oracle import reference_assembly
 from reissner.assembly import Assembly
 from reissner.elements.spring import SpringData, ed2_spring_force, em_spring_force, spring_energy
 from reissner.integrators import EnergyDecaying2, EnergyMomentum, State
@@ -62,7 +63,7 @@ def start(rng, model, asm):
 @pytest.mark.parametrize("which", list(MODELS))
 def test_compiled_step_agrees_with_the_vectorised_step(rng, which, scheme):
     model = MODELS[which](rng)
-    fast, ref = Assembly(model), Assembly(model, kernel="numpy")
+    fast, ref = Assembly(model), reference_assembly(model)
     assert fast.has_springs
     integ = SCHEMES[scheme]()
     state = integ.init(ref, start(rng, model, fast))
@@ -80,7 +81,7 @@ def test_compiled_step_agrees_with_the_vectorised_step(rng, which, scheme):
 @pytest.mark.parametrize("which", list(MODELS))
 def test_vectorised_tangents_match_central_differences(rng, which):
     model = MODELS[which](rng)
-    asm = Assembly(model, kernel="numpy")
+    asm = reference_assembly(model)
     state = start(rng, model, asm)
     state.q[asm.node_dofs[:, 2]] += rng.normal(0, 0.4, model.n_nodes) * (
         ~np.isin(asm.node_dofs[:, 2], asm.constrained)
@@ -97,13 +98,13 @@ def test_vectorised_tangents_match_central_differences(rng, which):
 
 
 @pytest.mark.parametrize("scheme", list(SCHEMES))
-@pytest.mark.parametrize("kernel", ["numba", "numpy"])
-def test_energy_identity_closes_with_the_springs(rng, kernel, scheme):
+@pytest.mark.parametrize("make", [Assembly, reference_assembly], ids=["compiled", "reference"])
+def test_energy_identity_closes_with_the_springs(rng, make, scheme):
     """E_{n+1} − E_n = work + reaction work − D_α − D_β to 1e-10 of E, stiff springs included; for ED2 the
     springs' share of D_α is needed for it to close."""
     model = driven_model(rng)
     model.add_spring(2, "theta", 300.0, other=5)
-    asm = Assembly(model, kernel=kernel)
+    asm = make(model)
     integ = SCHEMES[scheme]()
     s = integ.init(asm, start(rng, model, asm))
 
@@ -137,7 +138,7 @@ def test_em_keeps_p_and_h_with_a_spring_between_two_rotations(rng):
     newton = reissner.NewtonOptions(rtol=1e-13)
     r = reissner.simulate(model, EnergyMomentum(), dt=0.05, t_end=1.0, newton=newton)
     assert r.status == "completed" and r.info["batched_steps"] == 20
-    asm = Assembly(model, kernel="numpy")
+    asm = reference_assembly(model)
     s = State(0.0, *model.initial_state())
     measured = []
     for _ in range(21):
@@ -160,7 +161,7 @@ def test_em_grounded_rotational_spring_changes_h_by_its_moment(rng):
     """A grounded rotational spring exerts a net moment: ΔH = −Δt f_θ exactly (its force conjugate to w)."""
     model = random_model(rng, n_elements=4)
     model.add_spring(2, "theta", 40.0)
-    asm = Assembly(model, kernel="numpy")
+    asm = reference_assembly(model)
     integ = EnergyMomentum()
     s = start(rng, model, asm)
     dt = 0.05

@@ -26,17 +26,19 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse
 
+from reissner.elements.energy_decaying2_numba import ed2_element_block
+from reissner.elements.energy_momentum import EMForce
+from reissner.elements.energy_momentum_numba import em_force_compiled_full
 from reissner.elements.higher_order import (
     LagrangeElementData,
-    algorithmic_force_ho,
     consistent_mass_ho,
     element_strains_ho,
     strain_energy_ho,
 )
+from reissner.elements.lagrange_numba import algorithmic_force_ho_compiled
 from reissner.elements.linear import (
     AlgorithmicForce,
     ElementData,
-    algorithmic_force,
     consistent_mass,
     element_strains,
     strain_energy,
@@ -46,7 +48,52 @@ from reissner.elements.spring import SpringData, spring_dissipation, spring_ener
 from reissner.model.model import Model
 from reissner.solvers.linear import LinearSystem
 
-__all__ = ["Assembly", "GroupedForce"]
+__all__ = ["Assembly", "ElementFunctions", "GroupedForce"]
+
+
+class ElementFunctions:
+    """The element forces and tangents the vectorised operators evaluate: the compiled kernels, all elements
+    of a group per call. Every vectorised step (:meth:`Assembly.algorithmic`, :meth:`Assembly.internal`,
+    the energy–momentum and second-order energy-decaying residuals) calls its elements through the
+    assembly's ``element_functions``, one place, so that the tests can put their numpy transcriptions
+    (``tests/oracle``) in its stead; ``compiled`` False then keeps such an assembly off the compiled loop.
+    Element configurations qa, qb, qn [ne, k] have the element axis first."""
+
+    #: True: the compiled loop evaluates the same elements (its kernels are compiled), so it may run instead
+    compiled = True
+
+    def __init__(self, assembly: Assembly):
+        self.elements = assembly.elements
+        self.props = assembly._props  # [ne, 7] (linear_numba.element_properties)
+
+    def linear(
+        self, qa: np.ndarray, qb: np.ndarray, alpha: float, s: float, tangent: bool
+    ) -> AlgorithmicForce:
+        """Algorithmic force of the linear elements between qa and qb [ne, 6], tangent along (s δ, δ)."""
+        return algorithmic_force_compiled(self.props, qa, qb, alpha, s, tangent)
+
+    def lagrange(
+        self,
+        group: LagrangeElementData,
+        qa: np.ndarray,
+        qb: np.ndarray,
+        alpha: float,
+        s: float,
+        tangent: bool,
+    ) -> AlgorithmicForce:
+        """Algorithmic force of one higher-order group between qa and qb [ne, 3(p+1)]."""
+        return algorithmic_force_ho_compiled(group, qa, qb, alpha, s, tangent)
+
+    def energy_momentum(self, qe: np.ndarray, xe: np.ndarray, tangent: bool) -> EMForce:
+        """Energy–momentum force of the linear elements from qe with the unknowns xe = (Δr₁, w₁, Δr₂, w₂)
+        [ne, 6] and its tangent ∂f/∂x_e."""
+        return em_force_compiled_full(self.props, qe, xe, tangent)
+
+    def energy_decaying2(self, qn: np.ndarray, qa: np.ndarray, qb: np.ndarray, alpha: float, tangent: bool):
+        """The second-order energy-decaying element block of the stages qn → qa → qb [ne, 6]: (fa, fb [ne, 6],
+        K [ne, 12, 12] or None, stress_a, stress_b, δS [ne, 3])
+        (:func:`~reissner.elements.energy_decaying2_numba.ed2_element_block`)."""
+        return ed2_element_block(self.props, qn, qa, qb, alpha, tangent)
 
 
 @dataclass
@@ -66,17 +113,14 @@ class GroupedForce:
 class Assembly:
     """Arrays and operators of one model.
 
-    ``kernel``: "numba" (compiled, the default) or "numpy" (the vectorised reference).
     Attributes: elements (:class:`ElementData`); n_dofs; free [nf] and fixed global dof indices;
     mass (scipy CSR [n_dofs, n_dofs], kg and kg m²); system (:class:`LinearSystem` on the free dofs);
-    length_scale (m) and force_floor (N) for convergence tests.
+    length_scale (m) and force_floor (N) for convergence tests; element_functions
+    (:class:`ElementFunctions`) the compiled element forces the vectorised operators call.
     """
 
-    def __init__(self, model: Model, solver: str = "auto", kernel: str = "numba"):
-        if kernel not in ("numba", "numpy"):
-            raise ValueError(f"kernel must be 'numba' or 'numpy', got {kernel!r}")
+    def __init__(self, model: Model, solver: str = "auto"):
         model.validate()
-        self.kernel = kernel
         self.model = model
         secs = model.element_sections
         get = lambda name: np.array([getattr(s, name) for s in secs])  # noqa: E731
@@ -128,6 +172,7 @@ class Assembly:
         #: True when element matrices take the flat multi-group layout (higher-order elements or springs)
         self.grouped = self.has_higher_order or self.has_springs
         self._props = element_properties(self.elements)
+        self.element_functions = ElementFunctions(self)
         self.n_nodes = model.n_nodes
         self.n_dofs = model.n_dofs
         self.fixed = model.fixed_dofs
@@ -379,7 +424,7 @@ class Assembly:
     def algorithmic(self, qa: np.ndarray, qb: np.ndarray, alpha: float = 0.0, tangent: bool = True):
         """Energy-consistent force between global configurations qa, qb [n_dofs] and its element tangent
         ∂f/∂q_b; returns (f [n_dofs], element output :class:`AlgorithmicForce`)."""
-        out = self._kernel(self.gather(qa), self.gather(qb), alpha, 0.0, tangent)
+        out = self.element_functions.linear(self.gather(qa), self.gather(qb), alpha, 0.0, tangent)
         if self.grouped:
             return self._with_groups(out, qa, qb, alpha, 0.0, tangent)
         return self.scatter(out.force), out
@@ -387,7 +432,7 @@ class Assembly:
     def internal(self, q: np.ndarray, tangent: bool = True) -> tuple[np.ndarray, AlgorithmicForce]:
         """Internal force f_int(q) [n_dofs] and the element output with the static tangent ∂f_int/∂q."""
         qe = self.gather(q)
-        out = self._kernel(qe, qe, 0.0, 1.0, tangent)
+        out = self.element_functions.linear(qe, qe, 0.0, 1.0, tangent)
         if self.grouped:
             return self._with_groups(out, q, q, 0.0, 1.0, tangent)
         return self.scatter(out.force), out
@@ -400,7 +445,7 @@ class Assembly:
         stress[self.linear_segments] = out_lin.stress
         dstrain[self.linear_segments] = out_lin.dstrain
         for g, segs in zip(self.groups, self.group_segments, strict=True):
-            o = algorithmic_force_ho(g, qa[g.dofs], qb[g.dofs], alpha, s, tangent)
+            o = self.element_functions.lagrange(g, qa[g.dofs], qb[g.dofs], alpha, s, tangent)
             f += np.bincount(g.dofs.ravel(), weights=o.force.ravel(), minlength=self.n_dofs)
             stress[segs.ravel()] = o.stress.reshape(-1, 3)
             dstrain[segs.ravel()] = o.dstrain.reshape(-1, 3)
@@ -412,11 +457,6 @@ class Assembly:
             springs.append(o)
         K = np.concatenate([o.tangent.ravel() for o in parts + springs]) if tangent else None
         return f, GroupedForce(K, stress, dstrain, parts, springs)
-
-    def _kernel(self, qa_e, qb_e, alpha, s, tangent) -> AlgorithmicForce:
-        if self.kernel == "numba":
-            return algorithmic_force_compiled(self._props, qa_e, qb_e, alpha, s, tangent)
-        return algorithmic_force(self.elements, qa_e, qb_e, alpha, s, tangent)
 
     # ---------------------------------------------------------------------------------- measures
     def strain_energy(self, q: np.ndarray) -> float:

@@ -1,4 +1,4 @@
-"""Compiled (numba) version of :func:`reissner.elements.energy_momentum.em_force`.
+"""The energy–momentum element of :mod:`reissner.elements.energy_momentum`, compiled (numba).
 
 Same mathematics and the same branches (series of sinc and atan(u)/u below 1e-2, the plain quotient of the
 divided rotation difference for ``1 + w₁w₂/4 ≤ ½``), one element at a time with scalar arithmetic, writing
@@ -8,14 +8,14 @@ The trigonometric functions of the increments come from the Cayley parameters by
 ``sin(φ/2) = (w₂ − w₁)√(e₁e₂)/2``, ``φ = Δθ₂ − Δθ₁ = 2 arctan u`` with the ``u`` of the divided rotation
 difference), which leaves one sine and cosine, one arctangent (three for ``1 + w₁w₂/4 ≤ ½``) and two
 square roots per element; the results therefore agree with the numpy version to round-off, not bit for
-bit. The numpy version stays as the reference (it also takes complex input, for complex-step checks);
-``tests/test_em_kernel.py`` checks that both agree to 1e-12, the tangent against central differences and
-the exact identity ``f·x = V_{n+1} − V_n``.
+bit. The numpy transcription ``tests/oracle/energy_momentum.py`` is the tests' reference (it also takes
+complex input, for complex-step checks); ``tests/test_em_kernel.py`` checks that both agree to 1e-12, the
+tangent against central differences and the exact identity ``f·x = V_{n+1} − V_n``.
 
 Element properties come from the table of :func:`reissner.elements.linear_numba.element_properties`
 (columns L, θ₀,g, Γ₀x, Γ₀y, EA, GA, EI). Measured on the 2-core development machine (force and tangent,
 random configurations, warm cache, best of repeated runs; :func:`em_force_compiled` with its allocations,
-in parentheses the numpy :func:`~reissner.elements.energy_momentum.em_force`): 10 elements 5.5 µs
+in parentheses the numpy transcription): 10 elements 5.5 µs
 (numpy 0.62 ms), 1 000 elements 0.17 ms (numpy 2.4 ms), 10 000 elements 1.7 ms (numpy 30 ms): about
 170 ns per element, 14–110× faster than numpy; the bare loop :func:`em_force_kernel` into preallocated
 outputs takes 2.7 µs for 10 elements. In the same runs the compiled EC kernel
@@ -39,7 +39,7 @@ __all__ = [
     "em_force_compiled_full",
 ]
 
-_SMALL = 1e-2  # below this |argument| the series of sinc and atan(u)/u are used (as in the numpy kernel)
+_SMALL = 1e-2  # below this |argument| the series of sinc and atan(u)/u are used (as in the numpy reference)
 
 
 @njit(cache=True, fastmath=False, inline="always")
@@ -314,7 +314,7 @@ def _run(props, qe, xe, tangent):
 
 
 def em_force_compiled(props, qe, xe, tangent=True):
-    """Compiled :func:`~reissner.elements.energy_momentum.em_force` on the property table ``props`` [ne, 7]
+    """The EM force of all elements on the property table ``props`` [ne, 7]
     of :func:`~reissner.elements.linear_numba.element_properties`, for real qe, xe [ne, 6]; returns
     (force [ne, 6], tangent [ne, 6, 6] or None, stress [ne, 3], phi_new [ne])."""
     f, K, stress, _, phi_new = _run(props, qe, xe, tangent)
@@ -322,7 +322,7 @@ def em_force_compiled(props, qe, xe, tangent=True):
 
 
 def em_force_compiled_full(props, qe, xe, tangent=True) -> EMForce:
-    """Drop-in for :func:`~reissner.elements.energy_momentum.em_force` taking the property table ``props``
-    [ne, 7]; returns an :class:`~reissner.elements.energy_momentum.EMForce` (dstrain included)."""
+    """The EM force of all elements (as :func:`em_force_compiled`) on the property table ``props`` [ne, 7];
+    returns an :class:`~reissner.elements.energy_momentum.EMForce` (dstrain included)."""
     f, K, stress, dstrain, phi_new = _run(props, qe, xe, tangent)
     return EMForce(f, K, stress, dstrain, phi_new)

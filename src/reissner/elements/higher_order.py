@@ -1,4 +1,5 @@
-"""Higher-order Lagrange Reissner elements (orders p = 1, 2, 3: 2, 3 and 4 nodes), reduced integration.
+"""Higher-order Lagrange Reissner elements (orders p = 1, 2, 3: 2, 3 and 4 nodes), reduced integration:
+their data, shape functions, strains, strain energy, mass, and the definition of their algorithmic force.
 
 An element of order ``p`` has ``p + 1`` equally spaced nodes on ξ ∈ [−1, 1] and interpolates ``r`` and ``θ``
 with the Lagrange polynomials ``N_a(ξ)``; element dofs are ordered ``(x_a, y_a, θ_a)`` node by node
@@ -18,9 +19,14 @@ configurations ``a`` and ``b``
     f = Σ_g w_g J_g B_alg,gᵀ (C[(½+α)Γ_b + (½−α)Γ_a], EI[(½+α)κ_b + (½−α)κ_a])
 
 therefore satisfies ``f·(q_b − q_a) = V_b − V_a + α Σ_g w_g J_g (ΔΓᵀCΔΓ + EI Δκ²)`` to round-off, exactly as
-the linear kernel (:func:`reissner.elements.linear.algorithmic_force`, which this reproduces for p = 1).
+the linear element (:mod:`reissner.elements.linear`, which this reproduces for p = 1).
 So the energy-conserving (EC), energy-decaying (ED), Gams-type and plain mid-point/trapezoidal schemes carry
 over; the energy–momentum scheme (§3b) does not (its closed-form invariants are those of the 2-node element).
+The force and its tangent (conventions of the linear element: ``alpha`` the energy-decaying stress
+parameter, ``s`` the tangent direction) have one implementation, compiled:
+:func:`reissner.elements.lagrange_numba.lagrange_kernel` and its all-elements wrapper
+:func:`~reissner.elements.lagrange_numba.algorithmic_force_ho_compiled`; the tests check it against a numpy
+transcription, ``tests/oracle/higher_order.py``.
 """
 
 from __future__ import annotations
@@ -29,13 +35,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from reissner.elements.linear import AlgorithmicForce, _sinc_and_derivative
-
 __all__ = [
     "LagrangeElementData",
     "lagrange_basis",
     "line_mesh",
-    "algorithmic_force_ho",
     "strain_energy_ho",
     "element_strains_ho",
     "consistent_mass_ho",
@@ -189,77 +192,6 @@ def strain_energy_ho(data: LagrangeElementData, qe: np.ndarray) -> np.ndarray:
     dens = data.EA[:, None] * gam[..., 0] ** 2 + data.GA[:, None] * gam[..., 1] ** 2
     dens = dens + data.EI[:, None] * kappa**2
     return 0.5 * np.sum(data.weight * dens, axis=1)
-
-
-def algorithmic_force_ho(
-    data: LagrangeElementData,
-    qa: np.ndarray,
-    qb: np.ndarray,
-    alpha: float = 0.0,
-    s: float = 0.0,
-    tangent: bool = True,
-) -> AlgorithmicForce:
-    """Energy-consistent element force between configurations qa, qb [ne, nd] (module docstring), with
-    the same conventions as the linear kernel: ``alpha`` the energy-decaying stress parameter, ``s`` the
-    tangent direction (0: ∂f/∂q_b; 1 with qa = qb: the static tangent). Returns an
-    :class:`~reissner.elements.linear.AlgorithmicForce` with force [ne, nd], tangent [ne, nd, nd] or None,
-    stress [ne, ng, 3] (N_alg, Q_alg, M_alg) and dstrain [ne, ng, 3] (ΔΓ₁, ΔΓ₂, Δκ)."""
-    ne, nd = data.dofs.shape
-    wb, wa = 0.5 + alpha, 0.5 - alpha
-    wm, wd = 0.5 * (1.0 + s), 1.0 - s
-    C = np.column_stack([data.EA, data.GA])
-    f = np.zeros((ne, nd))
-    Kt = np.zeros((ne, nd, nd)) if tangent else None
-    stresses, dstrains = [], []
-    for g in range(data.n_gauss):
-        dR, G, K = _operators(data, g)
-        w = data.weight[:, g]
-        rpa, tha, ka, gam_a, ca, sa = _kinematics(data, g, dR, G, K, qa)
-        rpb, thb, kb, gam_b, cb, sb = _kinematics(data, g, dR, G, K, qb)
-        N = C * (wb * gam_b + wa * gam_a)
-        M = data.EI * (wb * kb + wa * ka)
-        rpm = 0.5 * (rpa + rpb)
-        thm = 0.5 * (tha + thb)
-        half = 0.5 * (thb - tha)
-        z1 = np.cos(half)
-        z2, dz2 = _sinc_and_derivative(half)
-        cm, sm = np.cos(thm), np.sin(thm)
-        F = np.column_stack([cm * N[:, 0] - sm * N[:, 1], sm * N[:, 0] + cm * N[:, 1]])  # R(θ_m) N
-        Jrpm = np.column_stack([-rpm[:, 1], rpm[:, 0]])
-        h = np.einsum("ei,ei->e", F, Jrpm)
-        f += w[:, None] * (
-            z1[:, None] * np.einsum("eik,ei->ek", dR, F) - (z2 * h)[:, None] * G[None, :] + M[:, None] * K
-        )
-        stresses.append(np.column_stack([N, M]))
-        dstrains.append(np.column_stack([gam_b - gam_a, kb - ka]))
-        if not tangent:
-            continue
-
-        def dgamma(c, s_, rp, dR=dR, G=G):  # ∂Γ = Rᵀ ∂r′ − J Rᵀ r′ ∂θ_g   [ne, 2, nd]
-            RT = np.stack([np.column_stack([c, s_]), np.column_stack([-s_, c])], axis=1)
-            RTrp = np.einsum("eij,ej->ei", RT, rp)
-            JRTrp = np.column_stack([-RTrp[:, 1], RTrp[:, 0]])
-            return np.einsum("eij,ejk->eik", RT, dR) - JRTrp[:, :, None] * G[None, None, :]
-
-        dgam = wb * dgamma(cb, sb, rpb)
-        if s != 0.0:
-            dgam = dgam + s * wa * dgamma(ca, sa, rpa)
-        dN = C[:, :, None] * dgam
-        dM = (data.EI * (wb + s * wa))[:, None] * K
-        dz1 = (-0.5 * np.sin(half) * wd)[:, None] * G[None, :]
-        dZ2 = (0.5 * dz2 * wd)[:, None] * G[None, :]
-        JN = np.column_stack([-N[:, 1], N[:, 0]])
-        RmJN = np.column_stack([cm * JN[:, 0] - sm * JN[:, 1], sm * JN[:, 0] + cm * JN[:, 1]])
-        Rm = np.stack([np.column_stack([cm, -sm]), np.column_stack([sm, cm])], axis=1)
-        dF = wm * RmJN[:, :, None] * G[None, None, :] + np.einsum("eij,ejk->eik", Rm, dN)
-        JTF = np.column_stack([F[:, 1], -F[:, 0]])
-        dh = np.einsum("ei,eik->ek", Jrpm, dF) + wm * np.einsum("ei,eik->ek", JTF, dR)
-        inner = F[:, :, None] * dz1[:, None, :] + z1[:, None, None] * dF  # ∂(Z₁ F)  [ne, 2, nd]
-        Kg = np.einsum("eij,eik->ejk", dR, inner)
-        Kg -= G[None, :, None] * (h[:, None] * dZ2 + z2[:, None] * dh)[:, None, :]
-        Kg += K[:, :, None] * dM[:, None, :]
-        Kt += w[:, None, None] * Kg
-    return AlgorithmicForce(f, Kt, np.stack(stresses, axis=1), np.stack(dstrains, axis=1))
 
 
 def consistent_mass_ho(data: LagrangeElementData) -> np.ndarray:

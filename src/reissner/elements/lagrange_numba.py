@@ -1,4 +1,4 @@
-"""Compiled (numba) version of :func:`reissner.elements.higher_order.algorithmic_force_ho`: the Lagrange
+"""The algorithmic force of :mod:`reissner.elements.higher_order`, compiled (numba): the Lagrange
 elements of order p = 1, 2, 3 (p + 1 nodes, p reduced-integration Gauss points) with the conventions of
 :func:`reissner.elements.linear_numba.element_kernel` (α the energy-decaying stress parameter, ``s`` the
 tangent direction: 0 gives ∂f/∂q_b, 1 with qa = qb the static tangent).
@@ -10,8 +10,8 @@ The elements of every order share two tables, padded to order 3 (shapes in brack
 - ``dofs`` [nh, 16] int64: the 3(p+1) global dofs (columns 0 … 3p+2, node by node), the order p (column
   12) and the row of each Gauss point in the stress and strain-increment outputs (columns 13 … 12+p).
 
-``tests/test_higher_order_compiled.py`` checks the kernel against the numpy element to 1e-12 and its tangent
-against central differences.
+``tests/test_higher_order_compiled.py`` checks the kernel against the numpy transcription
+``tests/oracle/higher_order.py`` to 1e-12 and its tangent against central differences.
 """
 
 from __future__ import annotations
@@ -202,7 +202,7 @@ def algorithmic_force_ho_compiled(
     data: LagrangeElementData, qa: np.ndarray, qb: np.ndarray, alpha: float = 0.0, s: float = 0.0,
     tangent: bool = True,
 ):  # fmt: skip
-    """Drop-in for :func:`reissner.elements.higher_order.algorithmic_force_ho` on element configurations
+    """The algorithmic force of all elements of one order on element configurations
     qa, qb [ne, 3(p+1)]; returns an :class:`~reissner.elements.linear.AlgorithmicForce` (force [ne, nd],
     tangent [ne, nd, nd] or None, stress and dstrain [ne, p, 3])."""
     from reissner.elements.linear import AlgorithmicForce

@@ -1,7 +1,7 @@
-"""Compiled (numba) version of :func:`reissner.elements.linear.algorithmic_force`.
+"""The algorithmic force and tangent of :mod:`reissner.elements.linear`, compiled (numba).
 
 Same mathematics, one loop over elements with scalar arithmetic, writing into preallocated outputs. The
-numpy version stays as the reference; ``tests/test_element_kernel.py`` checks that both agree to 1e-12.
+numpy transcription ``tests/oracle/linear.py`` is the tests' reference (``tests/test_element_kernel.py``).
 Measured on the 2-core development machine (force and tangent, random configurations, warm cache):
 10 elements 1.8 µs (numpy 185 µs), 1 000 elements 95 µs (numpy 0.94 ms), 10 000 elements 1.1 ms
 (numpy 9.1 ms): about 100 ns per element, and no per-call Python overhead worth the name.
@@ -149,7 +149,7 @@ def algorithmic_force_kernel(props, qa, qb, alpha, s, tangent, f, K, stress, dst
 
 
 def algorithmic_force_compiled(props, qa, qb, alpha=0.0, s=0.0, tangent=True):
-    """Drop-in for :func:`reissner.elements.linear.algorithmic_force` taking the property table
+    """The algorithmic force of all elements (``qa``, ``qb`` [ne, 6]) on the property table
     ``props`` [ne, 7] of :func:`element_properties`; returns an ``AlgorithmicForce``."""
     from reissner.elements.linear import AlgorithmicForce
 

@@ -101,7 +101,7 @@ def em_spring_force(
     ``ΔV = k ū Δu``. Translations: ``f = k ū p`` (the mid-point force), ``f·x = ΔV``. Rotations (Δθ_i =
     2 arctan(w_i/2)): ``f = k ū g[w] p`` with the divided difference ``g[w] = (Δθ_a − Δθ_b)/(w_a − w_b)``
     (w_b = Δθ_b = 0 for a grounded spring: g = atanc(w_a/2)), the element's Dφ row of
-    :func:`~reissner.elements.energy_momentum.em_force`; then ``f·x = k ū g (w_a − w_b) = k ū Δu = ΔV``
+    EM element (:mod:`reissner.elements.energy_momentum`); then ``f·x = k ū g (w_a − w_b) = k ū Δu = ΔV``
     exactly, and the two moments of a spring between two rotations cancel (f_a + f_b = 0): it is invariant
     under a rigid rotation and keeps H. A grounded or translational spring exerts a net moment or force and
     changes H (and P) as an external one would. Tangent: ``K_ij = k p_i (½ p_j e_j g + ū ∂g/∂x_j)``

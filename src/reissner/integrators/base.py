@@ -183,9 +183,10 @@ class Integrator(ABC):
         self, assembly: Assembly, state: State, dt: float, newton: NewtonOptions
     ) -> tuple[State, StepInfo] | None:
         """One step through the compiled loop (a chunk of one step), or None where the scheme or the model
-        has no compiled form or the assembly uses the numpy reference kernel. Raises
+        has no compiled form or the assembly's element functions are not the compiled ones
+        (:class:`~reissner.assembly.assembler.ElementFunctions`). Raises
         :class:`~reissner.solvers.NewtonFailure` (with the residual history) when Newton fails."""
-        if getattr(assembly, "kernel", "numba") != "numba":
+        if not getattr(getattr(assembly, "element_functions", None), "compiled", True):
             return None
         scheme = self.compiled(assembly)
         m = None if scheme is None else compiled_model(assembly)

@@ -2,16 +2,12 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 from numba import njit
 
 from reissner.assembly.assembler import Assembly
 from reissner.assembly.compiled import add_follower, compiled_reason, mass_times, round_off_floor
 from reissner.elements.energy_decaying2_numba import ed2_dissipation, ed2_element_kernel
-from reissner.elements.linear import AlgorithmicForce, ElementData, algorithmic_force, element_strains
-from reissner.elements.linear_numba import G0X, G0Y, algorithmic_force_compiled, element_properties
 from reissner.elements.spring import ed2_spring_force, spring_dissipation
 from reissner.elements.spring_numba import add_springs_ed2, ed2_spring_dissipation
 from reissner.integrators.base import Integrator, Parameter, State, StepInfo, check_parameter
@@ -278,63 +274,6 @@ def chunk_energy_decaying2(
     )  # fmt: skip
 
 
-def _increment_operator(data: ElementData, qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
-    """L·B_alg(q_a, q_b) [ne, 3, 6]: the exact strain-increment operator of docs/theory.md §3 (rows Γ₁, Γ₂,
-    κ), so that ``L·B_alg (q_b − q_a) = L (S_b − S_a)``; with q_a = q_b it is ``L ∂S/∂q``."""
-    L = data.length
-    rpm = 0.5 * ((qa[:, 3:5] - qa[:, 0:2]) + (qb[:, 3:5] - qb[:, 0:2])) / L[:, None]
-    tha = data.theta0 + 0.5 * (qa[:, 2] + qa[:, 5])
-    thb = data.theta0 + 0.5 * (qb[:, 2] + qb[:, 5])
-    half = 0.5 * (thb - tha)
-    small = np.abs(half) < 1e-2
-    hs = np.where(small, 1.0, half)
-    z2 = np.where(small, 1.0 - half * half / 6.0 + half**4 / 120.0, np.sin(hs) / hs)
-    z1 = np.cos(half)
-    thm = 0.5 * (tha + thb)
-    c, s = np.cos(thm), np.sin(thm)
-    RT = np.stack([np.stack([c, s], axis=1), np.stack([-s, c], axis=1)], axis=1)  # R(θ_m)ᵀ [ne, 2, 2]
-    RTrp = np.einsum("eij,ej->ei", RT, rpm)
-    JRTrp = np.stack([-RTrp[:, 1], RTrp[:, 0]], axis=1)
-    B = np.zeros((L.shape[0], 3, 6))
-    B[:, 0:2, 0:2] = -z1[:, None, None] * RT
-    B[:, 0:2, 3:5] = z1[:, None, None] * RT
-    B[:, 0:2, 2] = B[:, 0:2, 5] = -0.5 * (L * z2)[:, None] * JRTrp
-    B[:, 2, 2], B[:, 2, 5] = -1.0, 1.0
-    return B
-
-
-class _ShiftedEC:
-    """The EC force between two configurations (§3) with the stress ``C[½(S_a + S_b) − X]``: the Γ part of
-    the shift X [ne, 3] enters as a shift of the reference strains Γ₀, the κ part directly on the moment
-    rows (the κ row of B_alg is constant). Uses the assembly's kernel (compiled or numpy)."""
-
-    def __init__(self, assembly: Assembly):
-        self.data = assembly.elements
-        self.compiled = getattr(assembly, "kernel", "numpy") == "numba"
-        self.props = element_properties(self.data) if self.compiled else None
-
-    def __call__(self, qa, qb, X, s: float, tangent: bool) -> AlgorithmicForce:
-        if self.compiled:
-            props = self.props.copy()
-            props[:, G0X] += X[:, 0]
-            props[:, G0Y] += X[:, 1]
-            out = algorithmic_force_compiled(props, qa, qb, 0.0, s, tangent)
-        else:
-            data = dataclasses.replace(self.data, gamma0=self.data.gamma0 + X[:, :2])
-            out = algorithmic_force(data, qa, qb, 0.0, s, tangent)
-        dM = self.data.EI * X[:, 2]
-        out.force[:, 2] += dM
-        out.force[:, 5] -= dM
-        out.stress[:, 2] -= dM
-        return out
-
-
-def _strains(data: ElementData, qe: np.ndarray) -> np.ndarray:
-    """S = (Γ₁, Γ₂, κ) [ne, 3] of configurations qe [ne, 6]."""
-    gam, kap = element_strains(data, qe)
-    return np.column_stack([gam, kap])
-
-
 class EnergyDecaying2(Integrator):
     """Second-order energy-decaying scheme (docs/theory.md §4b).
 
@@ -524,7 +463,6 @@ class EnergyDecaying2(Integrator):
         qn, vn = state.q, state.v
         free = assembly.free
         nf = free.size
-        data = assembly.elements
         hs = 0.5 * dt
         alpha = self.alpha
         f1 = assembly.external_force(state.t + 0.25 * dt)
@@ -532,9 +470,7 @@ class EnergyDecaying2(Integrator):
         fext_norm = max(float(np.abs(f1[free]).max()), float(np.abs(f2[free]).max()))
         mass_storage = self._mass_storage(assembly, system, hs)
         qne = assembly.gather(qn)
-        Sn = _strains(data, qne)
-        C = np.column_stack([data.EA, data.GA, data.EI])
-        ec = _ShiftedEC(assembly)
+        elements = assembly.element_functions
         spring_groups = getattr(assembly, "spring_groups", [])
         con = assembly.constrained
         qa_t, qb_t = qn.copy(), qn.copy()
@@ -547,14 +483,11 @@ class EnergyDecaying2(Integrator):
             qa[free], qb[free] = X[0::2], X[1::2]
             va, vb = self.velocities(qn, vn, qa, qb, hs)
             qae, qbe = assembly.gather(qa), assembly.gather(qb)
-            Sa, Sb = _strains(data, qae), _strains(data, qbe)
-            dS = Sb - 2.0 * Sa + Sn
-            # EC force of each half-step with the stress shifted by ±α C δS
-            out_a = ec(qne, qae, alpha * dS, 0.0, need_matrix)
-            out_b = ec(qae, qbe, -alpha * dS, 0.0, need_matrix)
+            # EC force of each half-step with the stress shifted by ±α C δS, and the coupled 12×12 tangent
+            fa, fb, K, sig_a, sig_b, dS = elements.energy_decaying2(qne, qae, qbe, alpha, need_matrix)
             ina = assembly.mass @ (va - vn) / hs
             inb = assembly.mass @ (vb - va) / hs
-            Fa, Fb = assembly.scatter(out_a.force), assembly.scatter(out_b.force)
+            Fa, Fb = assembly.scatter(fa), assembly.scatter(fb)
             spring_K, d_springs = [], 0.0
             for sp in spring_groups:
                 d = sp.dofs
@@ -569,7 +502,7 @@ class EnergyDecaying2(Integrator):
                 Pb, dPb = assembly.follower_force(state.t + 0.75 * dt, qa + 0.5 * (qb - qa))
                 g1, g2, dP = f1 + Pa, f2 + Pb, (dPa, dPb)
             full_a, full_b = ina + Fa - g1, inb + Fb - g2
-            fun.last = (qa, qb, va, vb, dS, out_a.stress, out_b.stress, full_a, full_b)
+            fun.last = (qa, qb, va, vb, dS, sig_a, sig_b, full_a, full_b)
             fun.d_springs = d_springs
             fun.applied = (g1, g2)
             R = np.empty(2 * nf)
@@ -586,19 +519,6 @@ class EnergyDecaying2(Integrator):
             )
             if not need_matrix:
                 return R, None, scale
-            Kb1 = ec(qae, qbe, -alpha * dS, 1.0, True).tangent  # ∂/∂q_a + ∂/∂q_b
-            LBa = _increment_operator(data, qne, qae)
-            LBb = _increment_operator(data, qae, qbe)
-            L = data.length[:, None, None]
-            dSa = _increment_operator(data, qae, qae) / L
-            dSb = _increment_operator(data, qbe, qbe) / L
-            CdSa, CdSb = C[:, :, None] * dSa, C[:, :, None] * dSb
-            tA = lambda B, M: np.einsum("eki,ekj->eij", B, M)  # noqa: E731  Bᵀ M
-            K = np.empty((data.n_elements, 12, 12))
-            K[:, 0:6, 0:6] = out_a.tangent + 2.0 * alpha * tA(LBa, CdSa)
-            K[:, 0:6, 6:12] = -alpha * tA(LBa, CdSb)
-            K[:, 6:12, 0:6] = (Kb1 - out_b.tangent) - 2.0 * alpha * tA(LBb, CdSa)
-            K[:, 6:12, 6:12] = out_b.tangent + alpha * tA(LBb, CdSb)
             A = system.assemble(self._flat(assembly, K, spring_K))
             A += mass_storage
             if follower:

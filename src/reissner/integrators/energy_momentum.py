@@ -17,7 +17,7 @@ from reissner.assembly.compiled import (
     residual_norms,
     round_off_floor,
 )
-from reissner.elements.energy_momentum import cayley_angle, em_force
+from reissner.elements.energy_momentum import cayley_angle
 from reissner.elements.energy_momentum_numba import em_element_kernel
 from reissner.elements.spring import em_spring_force
 from reissner.elements.spring_numba import add_springs_em
@@ -163,7 +163,7 @@ class EnergyMomentum(Integrator):
 
         R(x) = (2/Δt²) M x − (2/Δt) M v_n + f_alg(x) − f_ext(t_{n+½}),
 
-    with the invariant-based discrete gradient :func:`~reissner.elements.energy_momentum.em_force`. Exactly
+    with the invariant-based discrete gradient of :mod:`reissner.elements.energy_momentum`. Exactly
     (to the Newton tolerance): ``E_{n+1} − E_n = f_ext·x`` (external moments do work ``M·w``), ``ΔP = Δt ΣF``
     and ``ΔH = Δt (Σ r_m × F + Σ M)``; without load E, P and H are conserved. Second order; no numerical
     dissipation. Springs take the force of :func:`~reissner.elements.spring.em_spring_force` (exact
@@ -176,8 +176,8 @@ class EnergyMomentum(Integrator):
 
     On the compiled model (banded system, linear elements) the step runs in the compiled
     loop (kernels ``predict_em``, ``evaluate_em``, ``finish_em``; :func:`reissner.simulate` in chunks,
-    :meth:`step` one step at a time); the numpy path (:meth:`residual`) is the reference and the EC
-    restart of a failed Newton solve.
+    :meth:`step` one step at a time); the vectorised path (:meth:`residual`, with the same compiled element)
+    takes the other models and the EC restart of a failed Newton solve.
     """
 
     name = "energy-momentum"
@@ -209,7 +209,7 @@ class EnergyMomentum(Integrator):
             assembly.require_linear_elements("energy-momentum")
         qn, vn = state.q, state.v
         free = assembly.free
-        data = assembly.elements
+        elements = assembly.element_functions
         qe = assembly.gather(qn)
         fext = assembly.external_force(state.t + 0.5 * dt)
         fext_norm = float(np.abs(fext[free]).max())
@@ -228,7 +228,7 @@ class EnergyMomentum(Integrator):
         def fun(x, need_matrix):
             x_full = x_template.copy()
             x_full[free] = x
-            out = em_force(data, qe, assembly.gather(x_full), need_matrix)
+            out = elements.energy_momentum(qe, assembly.gather(x_full), need_matrix)
             if np.abs(np.cos(0.5 * out.phi_new)).min() < _GUARD:
                 # an iterate near the invariants' singularity: Newton has left the basin of the solution
                 return np.full(free.size, np.nan), None, 0.0
