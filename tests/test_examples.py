@@ -25,6 +25,7 @@ def test_every_example_is_covered():
             "lee_frame.toml",
             "lee_frame_displacement.toml",  # tests/test_arclength.py
             "spring_joint_pendulum.toml",
+            "seed_four_bar.toml",
         ]
     ), "a new example needs a test here"
 
@@ -57,7 +58,10 @@ def test_rollup_b4():
     lam = s.lam[1:]
     tip = s.q[1:, -1]
     exact = np.column_stack(
-        [L * np.sin(2 * np.pi * lam) / (2 * np.pi * lam), L * (1 - np.cos(2 * np.pi * lam)) / (2 * np.pi * lam)]
+        [
+            L * np.sin(2 * np.pi * lam) / (2 * np.pi * lam),
+            L * (1 - np.cos(2 * np.pi * lam)) / (2 * np.pi * lam),
+        ]
     )
     np.testing.assert_allclose(tip[:, 2], 2 * np.pi * lam, atol=1e-9)  # exact nodal rotations
     assert np.abs(tip[:, :2] - exact).max() < 1e-2 * L / 10  # second-order discretisation error, 20 elements
@@ -112,6 +116,24 @@ def test_swinging_pendulum_files_match_the_library_model(name):
     np.testing.assert_allclose(a.elements.EI, b.elements.EI, rtol=1e-14)
     r = simulate(mf.model, mf.analysis.make_integrator(), dt=mf.analysis.dt, t_end=0.2)
     assert np.abs(r.energy_balance_residual).max() <= 1e-9 * np.abs(r.energy_gravity).max()
+
+
+def test_seed_four_bar_file_matches_the_library_model():
+    """The file builds reissner.model.library.seed_four_bar() exactly, and a short run closes the balance."""
+    from reissner.assembly import Assembly
+    from reissner.model.library import seed_four_bar
+
+    mf = rio.load_model(EXAMPLES / "seed_four_bar.toml")
+    lib = seed_four_bar()
+    assert mf.model.node_dofs.tolist() == lib.node_dofs.tolist()
+    assert mf.model.hinges == lib.hinges
+    a, b = Assembly(mf.model), Assembly(lib)
+    np.testing.assert_allclose(a.mass.toarray(), b.mass.toarray(), rtol=1e-14, atol=1e-16)
+    np.testing.assert_allclose(a.external_force(0.0), b.external_force(0.0), rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(a.elements.EA, b.elements.EA, rtol=1e-14)
+    np.testing.assert_allclose(a.elements.EI, b.elements.EI, rtol=1e-14)
+    r = simulate(mf.model, mf.analysis.make_integrator(), dt=mf.analysis.dt, t_end=0.2)
+    assert np.abs(r.energy_balance_residual).max() <= 1e-9 * r.energy_scale
 
 
 def test_lee_frame_file_traces_the_path_past_the_limit_point():

@@ -4,11 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from reissner.model._validate import check_int, check_positive
 from reissner.model.model import Model
 from reissner.model.section import Section
 from reissner.model.timefunctions import RectangularPulse, TimeFunction
 
-__all__ = ["flying_beam", "rollup_cantilever", "tip_loaded_cantilever", "swinging_pendulum", "lee_frame"]
+__all__ = [
+    "flying_beam",
+    "rollup_cantilever",
+    "tip_loaded_cantilever",
+    "swinging_pendulum",
+    "seed_four_bar",
+    "lee_frame",
+]
 
 
 def flying_beam(
@@ -85,6 +93,49 @@ def swinging_pendulum(n_elements: int = 10, rigid_link: bool = False) -> Model:
         beam = m.add_member((0.0, 0.0), (1.0, 0.0), n_elements, beam_sec, "beam")
         m.pin(beam.start)
     m.add_point_mass(beam.end, 0.5)
+    m.set_gravity(0.0, -9.81)
+    return m
+
+
+def seed_four_bar(
+    n_elements: int = 10,
+    angle: float = 60.0,
+    crank: float = 0.5,
+    coupler: float = 1.0,
+    mass: float = 0.5,
+) -> Model:
+    """The seed paper's swinging four-bar mechanism, reconstructed (its figure with the geometry is lost;
+    docs/seed-paper.md, "Deviations from the paper"). Data as in the paper: aluminium (E = 73 GPa, G = 100E,
+    ρ = 2700 kg/m³, 0.01 m × 0.005 m section bending about the thin side), rigid links weightless (ρ = 0)
+    with 10E (and G = 100 times that), a ``mass`` (kg) lumped at a joint, gravity 9.81 m/s² in −y.
+
+    Geometry, a parallelogram: ground link A = (0, 0) – D = (``coupler``, 0), both pinned; the rigid crank
+    AB and rocker DC, ``crank`` (m) long, 2 elements each, hang at ``angle`` (degrees) from the downward
+    vertical towards +x; the flexible coupler BC (``n_elements``) is horizontal, ``coupler`` (m) long, hinged
+    to both links; the mass sits at C, the coupler–rocker joint. Released from rest, the mechanism swings
+    between ±``angle`` with the coupler translating; for ``angle`` < 90° it never passes the collinear
+    (change-point) configuration. Members are named "crank", "coupler" and "rocker"; node C is
+    ``member("coupler").end``."""
+    check_int("n_elements", n_elements, minimum=1)
+    if not 0.0 < angle < 90.0:
+        raise ValueError(f"angle must be in (0, 90) degrees (90: the collinear change point), got {angle!r}")
+    for name, value in (("crank", crank), ("coupler", coupler), ("mass", mass)):
+        check_positive(name, value)
+    E = 73e9
+    A, I = 0.01 * 0.005, 0.01 * 0.005**3 / 12
+    flexible = Section.from_material(E=E, G=100 * E, A=A, I=I, rho=2700.0)
+    rigid = Section.from_material(E=10 * E, G=1000 * E, A=A, I=I)
+    phi = np.radians(angle)
+    arm = crank * np.array([np.sin(phi), -np.cos(phi)])
+    a, d = np.array([0.0, 0.0]), np.array([coupler, 0.0])
+    b, c = a + arm, d + arm
+    m = Model(f"seed four-bar, {angle:g} degrees")
+    link_ab = m.add_member(a, b, 2, rigid, "crank")
+    m.pin(link_ab.start)
+    beam = m.add_member(b, c, n_elements, flexible, "coupler", start_node=m.add_hinge(link_ab.end))
+    link_dc = m.add_member(c, d, 2, rigid, "rocker", start_node=m.add_hinge(beam.end))
+    m.pin(link_dc.end)
+    m.add_point_mass(beam.end, mass)
     m.set_gravity(0.0, -9.81)
     return m
 
