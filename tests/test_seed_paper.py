@@ -1,6 +1,9 @@
-"""B3, the seed paper's pendulum (reconstruction): ED keeps the displacement, removes the unresolved content."""
+"""The seed paper's four-bar and the pendulum B3 (reconstructions): ED keeps the displacement, removes the
+unresolved content; the figures of docs/seed-paper.md are made by the commands named there."""
 
+import re
 import runpy
+import shlex
 import sys
 from pathlib import Path
 
@@ -9,9 +12,95 @@ import pytest
 
 import reissner
 from reissner.analysis.signals import high_frequency_rms, low_pass, resolved_cutoff
-from reissner.model.library import swinging_pendulum
+from reissner.model.library import seed_four_bar, swinging_pendulum
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+
+
+# The four-bar (reissner.model.library.seed_four_bar), on a short horizon: 0.5 s is a quarter of the swing.
+FOUR_BAR_T, FOUR_BAR_DT = 0.5, 2e-3
+
+
+@pytest.fixture(scope="module")
+def four_bar_runs():
+    model = seed_four_bar(10)
+    coupler = model.member("coupler")
+    runs = {}
+    for name, integ in {
+        "EC": reissner.EnergyConserving(),
+        "ED": reissner.EnergyDecaying(alpha=0.1, beta=0.1),
+    }.items():
+        r = reissner.simulate(model, integ, dt=FOUR_BAR_DT, t_end=FOUR_BAR_T)
+        runs[name] = (
+            r,
+            r.q[:, coupler.end, 0] - r.q[0, coupler.end, 0],
+            r.resultants[:, coupler.elements[0]].T,
+        )
+    return runs
+
+
+def test_four_bar_ec_keeps_the_energy(four_bar_runs):
+    r, ux, _ = four_bar_runs["EC"]
+    assert r.status == "completed" and np.ptp(ux) > 0.5  # the mass swings (0.65 m in 0.5 s)
+    # kinetic + strain + gravity potential: measured 7.1e-11 of the energy scale (1.5e-10 over 2 s)
+    assert np.abs(r.energy_total - r.energy_total[0]).max() <= 1e-10 * r.energy_scale
+
+
+def test_four_bar_ed_removes_the_noise_of_n_q_and_m(four_bar_runs):
+    r, _, ec = four_bar_runs["EC"]
+    _, _, ed = four_bar_runs["ED"]
+    for k in range(3):  # N, Q, M of the coupler's element at B: measured 25, 19, 19
+        assert high_frequency_rms(r.time, ec[k]) >= 10 * high_frequency_rms(r.time, ed[k])
+    assert high_frequency_rms(r.time, ec[0]) > 0.05 * np.sqrt(np.mean(ec[0] ** 2))  # EC's N is noisy
+
+
+def test_four_bar_ed_keeps_the_displacement_of_the_mass(four_bar_runs):
+    _, ux_ec, _ = four_bar_runs["EC"]
+    _, ux_ed, _ = four_bar_runs["ED"]
+    assert np.abs(ux_ed - ux_ec).max() < 0.01 * np.ptp(ux_ec)
+
+
+def test_four_bar_rejects_bad_input():
+    with pytest.raises(ValueError, match="angle must be in"):
+        seed_four_bar(angle=90.0)
+    with pytest.raises(ValueError, match="even n_elements"):
+        seed_four_bar(5, mass_at="coupler-mid")
+    with pytest.raises(ValueError, match="mass_at must be"):
+        seed_four_bar(mass_at="B")
+
+
+def _figure_commands(doc: Path) -> dict[str, list[str]]:
+    """Each figure of a page (``![..](figures/X.png)``) → the last ``python examples/...`` command before it."""
+    commands, command = {}, None
+    for line in doc.read_text().splitlines():
+        found = re.match(r"\s*(python examples/\S+\.py .*?--out docs/figures)", line)
+        if found:
+            command = found.group(1)
+        for name in re.findall(r"!\[[^\]]*\]\(figures/([^)]+)\)", line):
+            assert command is not None, f"{doc.name}: figure {name} has no command before it"
+            commands.setdefault(command, []).append(name)
+    return commands
+
+
+def test_every_figure_of_the_seed_page_is_made_by_its_command(tmp_path, monkeypatch):
+    """Runs each command named in docs/seed-paper.md on a short horizon (--quick) and checks that it writes the
+    figures the page shows after it."""
+    commands = _figure_commands(ROOT / "docs" / "seed-paper.md")
+    assert len(commands) >= 2
+    for k, (command, figures) in enumerate(commands.items()):
+        argv = shlex.split(command)[1:]
+        out = tmp_path / str(k)
+        argv[argv.index("docs/figures")] = str(out)
+        argv += ["--quick"] + (["--elements", "4"] if "seed_paper" in argv[0] else [])
+        monkeypatch.setattr(sys, "argv", argv)
+        with pytest.raises(SystemExit) as done:
+            runpy.run_path(str(ROOT / argv[0]), run_name="__main__")
+        assert done.value.code == 0, command
+        for name in figures:
+            assert (out / name).stat().st_size > 0, f"{command} did not write {name}"
+        for name in out.glob("*.md"):
+            assert name.with_suffix(".csv").stat().st_size > 0
 
 
 @pytest.fixture(scope="module")
@@ -54,15 +143,6 @@ def test_noise_measure_separates_a_known_signal():
     assert high_frequency_rms(t, slow) < 1e-3
     with pytest.raises(ValueError, match="cutoff must be in"):
         high_frequency_rms(t, slow, cutoff=1e4)
-
-
-def test_seed_paper_script_runs(tmp_path, monkeypatch):
-    monkeypatch.setattr(sys, "argv", ["seed_paper.py", "--out", str(tmp_path), "--quick", "--elements", "4"])
-    with pytest.raises(SystemExit) as done:
-        runpy.run_path(str(EXAMPLES / "seed_paper.py"), run_name="__main__")
-    assert done.value.code == 0
-    for name in ("seed_displacement.png", "seed_forces.png", "seed_table.csv", "seed_table.md"):
-        assert (tmp_path / name).stat().st_size > 0
 
 
 # Claim (3), ED against the Gams-type viscosity at equal low-frequency damping (docs/seed-paper.md): the
@@ -132,12 +212,3 @@ def test_at_a_large_step_ed_leaves_less_noise_but_moves_the_mass(damping_study):
     assert np.abs(ux["ED"] - ux["EC"]).max() > 0.02 * span  # 3.0 %
     assert np.abs(ux["viscous"] - ux["EC"]).max() < 1e-3 * span  # 4e-5
     assert runs["ED"]["D_beta"] > 100 * runs["ED"]["D_alpha"]
-
-
-def test_seed_damping_study_script_runs(tmp_path, monkeypatch):
-    monkeypatch.setattr(sys, "argv", ["seed_damping_study.py", "--out", str(tmp_path), "--quick"])
-    with pytest.raises(SystemExit) as done:
-        runpy.run_path(str(EXAMPLES / "seed_damping_study.py"), run_name="__main__")
-    assert done.value.code == 0
-    for name in ("seed_damping.png", "seed_damping.csv", "seed_damping.md"):
-        assert (tmp_path / name).stat().st_size > 0

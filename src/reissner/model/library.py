@@ -103,6 +103,7 @@ def seed_four_bar(
     crank: float = 0.5,
     coupler: float = 1.0,
     mass: float = 0.5,
+    mass_at: str = "C",
 ) -> Model:
     """The seed paper's swinging four-bar mechanism, reconstructed (its figure with the geometry is lost;
     docs/seed-paper.md, "Deviations from the paper"). Data as in the paper: aluminium (E = 73 GPa, G = 100E,
@@ -112,7 +113,8 @@ def seed_four_bar(
     Geometry, a parallelogram: ground link A = (0, 0) – D = (``coupler``, 0), both pinned; the rigid crank
     AB and rocker DC, ``crank`` (m) long, 2 elements each, hang at ``angle`` (degrees) from the downward
     vertical towards +x; the flexible coupler BC (``n_elements``) is horizontal, ``coupler`` (m) long, hinged
-    to both links; the mass sits at C, the coupler–rocker joint. Released from rest, the mechanism swings
+    to both links; the mass sits at C, the coupler–rocker joint (``mass_at="C"``), or at the coupler's
+    mid-node (``"coupler-mid"``, even ``n_elements``). Released from rest, the mechanism swings
     between ±``angle`` with the coupler translating; for ``angle`` < 90° it never passes the collinear
     (change-point) configuration. Members are named "crank", "coupler" and "rocker"; node C is
     ``member("coupler").end``."""
@@ -121,6 +123,10 @@ def seed_four_bar(
         raise ValueError(f"angle must be in (0, 90) degrees (90: the collinear change point), got {angle!r}")
     for name, value in (("crank", crank), ("coupler", coupler), ("mass", mass)):
         check_positive(name, value)
+    if mass_at not in ("C", "coupler-mid"):
+        raise ValueError(f'mass_at must be "C" or "coupler-mid", got {mass_at!r}')
+    if mass_at == "coupler-mid" and n_elements % 2:
+        raise ValueError(f'mass_at="coupler-mid" needs an even n_elements (a mid-node), got {n_elements}')
     E = 73e9
     A, I = 0.01 * 0.005, 0.01 * 0.005**3 / 12
     flexible = Section.from_material(E=E, G=100 * E, A=A, I=I, rho=2700.0)
@@ -129,13 +135,13 @@ def seed_four_bar(
     arm = crank * np.array([np.sin(phi), -np.cos(phi)])
     a, d = np.array([0.0, 0.0]), np.array([coupler, 0.0])
     b, c = a + arm, d + arm
-    m = Model(f"seed four-bar, {angle:g} degrees")
+    m = Model(f"seed four-bar, {angle:g} degrees" + ("" if mass_at == "C" else ", mass mid-coupler"))
     link_ab = m.add_member(a, b, 2, rigid, "crank")
     m.pin(link_ab.start)
     beam = m.add_member(b, c, n_elements, flexible, "coupler", start_node=m.add_hinge(link_ab.end))
     link_dc = m.add_member(c, d, 2, rigid, "rocker", start_node=m.add_hinge(beam.end))
     m.pin(link_dc.end)
-    m.add_point_mass(beam.end, mass)
+    m.add_point_mass(beam.end if mass_at == "C" else beam.nodes[n_elements // 2], mass)
     m.set_gravity(0.0, -9.81)
     return m
 
