@@ -44,11 +44,12 @@ SCHEMES = [
     ("Gams-type c=0.2", "gams-viscous", {"c": 0.2}),
     ("ED2 ρ∞=0.5", "energy-decaying-2", {"rho_inf": 0.5}),
 ]
-#: Drawing style per scheme: EC underneath, wide and light; the others on top, thinner, each its own dash.
+#: Drawing style per scheme: EC underneath, wide and light; the others on top, thinner. ED and the viscosity
+#: coincide where both are smooth: their dashes alternate (the viscosity's offset by one dash) so both show.
 STYLE = {
     "EC": {"color": "0.6", "lw": 2.2, "ls": "-", "zorder": 1},
-    "ED α=β=0.1": {"color": "C3", "lw": 1.0, "ls": "-", "zorder": 4},
-    "Gams-type c=0.2": {"color": "C0", "lw": 1.0, "ls": (0, (5, 2)), "zorder": 3},
+    "ED α=β=0.1": {"color": "C3", "lw": 1.1, "ls": (0, (4, 4)), "zorder": 4},
+    "Gams-type c=0.2": {"color": "C0", "lw": 1.1, "ls": (4, (4, 4)), "zorder": 3},
     "ED2 ρ∞=0.5": {"color": "C2", "lw": 1.0, "ls": (0, (1, 1.5)), "zorder": 2},
 }
 NAMES = ("axial force N (N)", "shear force Q (N)", "bending moment M (N m)")
