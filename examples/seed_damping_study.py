@@ -238,9 +238,12 @@ def plot(rows: list[dict], histories: dict, out: Path, n_elements: int) -> None:
         f"viscosity c={c:.4g}": spectral_properties(reissner.GamsViscous(c), W),
     }
     omega = elastic_frequencies(swinging_pendulum(n_elements), count=20)
-    for (label, p), color in zip(spec.items(), ("C3", "C0"), strict=True):
-        axes[0, 0].semilogx(W, p.spectral_radius, color=color, label=label)
-        axes[0, 1].loglog(W, p.damping_ratio, color=color, label=label)
+    # ED solid and wide underneath, the viscosity dashed on top: they coincide for Ω ≲ 6
+    for (label, p), color, style in zip(
+        spec.items(), ("C3", "C0"), ({"lw": 2.4, "ls": "-"}, {"lw": 1.2, "ls": "--"}), strict=True
+    ):
+        axes[0, 0].semilogx(W, p.spectral_radius, color=color, label=label, **style)
+        axes[0, 1].loglog(W, p.damping_ratio, color=color, label=label, **style)
     for i, dt in enumerate(dts):
         color, Om = f"C{i + 4}", omega * dt
         axes[0, 0].plot(
@@ -259,14 +262,16 @@ def plot(rows: list[dict], histories: dict, out: Path, n_elements: int) -> None:
     axes[0, 1].legend(fontsize=8)
     # (c): displacement difference from the reference
     ax = axes[0, 2]
-    for case, ls in zip(CASES, ("-", "--"), strict=True):
+    # case by line style and marker (pendulum solid, filled circles; rigid link dashed, open squares)
+    for case, ls, mk, mfc in zip(CASES, ("-", "--"), ("o", "s"), (None, "none"), strict=True):
         for scheme, color in (("EC", "0.4"), ("ED", "C3"), ("viscous", "C0")):
             sel = [r for r in rows if r["case"] == case and r["scheme"] == scheme and not r["failed_at"]]
             ax.loglog(
                 [1e3 * r["dt"] for r in sel],
                 [r["dux_ref"] for r in sel],
                 ls,
-                marker="o",
+                marker=mk,
+                mfc=mfc,
                 color=color,
                 label=f"{scheme}, {case}",
             )
@@ -275,7 +280,8 @@ def plot(rows: list[dict], histories: dict, out: Path, n_elements: int) -> None:
     # (d), (e): viscosity/ED noise ratios over Δt
     for ax, case in zip(axes[1, :2], CASES, strict=True):
         for k, key in enumerate(RESULTANTS[: 3 if case == "pendulum" else 2]):
-            for late, style in ((False, "--"), (True, "-")):
+            # window by line style and marker: whole record dashed, open circles; t ≥ T/2 solid, squares
+            for late, style, mk, mfc in ((False, "--", "o", "none"), (True, "-", "s", None)):
                 col = f"{'late_' if late else ''}noise_{key}"
                 ed = [r for r in rows if r["case"] == case and r["scheme"] == "ED"]
                 vi = [r for r in rows if r["case"] == case and r["scheme"] == "viscous"]
@@ -284,8 +290,13 @@ def plot(rows: list[dict], histories: dict, out: Path, n_elements: int) -> None:
                     [1e3 * r["dt"] for r in ed],
                     ratio,
                     style,
-                    marker="o",
+                    marker=mk,
+                    mfc=mfc,
                     color=f"C{k}",
+                    # N, Q, M from wide to thin: Q and M nearly coincide on the pendulum
+                    lw=2.6 - 0.8 * k,
+                    ms=8 - 2 * k,
+                    zorder=2 + k,
                     label=f"{key}, {'t ≥ T/2' if late else 'whole record'}",
                 )
         ax.axhline(1.0, color="k", lw=0.8)
@@ -300,14 +311,18 @@ def plot(rows: list[dict], histories: dict, out: Path, n_elements: int) -> None:
     # (f): the late residual of N at the largest Δt, pendulum
     ax = axes[1, 2]
     dt = dts[-1]
-    for scheme, color in (("EC", "0.6"), ("viscous", "C0"), ("ED", "C3")):
+    limit = 0.06  # N; EC's residual is larger and clipped (its RMS is in the legend)
+    for scheme, color, z in (("EC", "0.6", 1), ("viscous", "C0", 2), ("ED", "C3", 3)):
         r = histories["pendulum", dt][scheme]
         t, y = r["time"], r["NQM"][0]
-        ax.plot(t, y - low_pass(t, y, resolved_cutoff(dt)), color=color, lw=0.9, label=scheme)
+        hf = y - low_pass(t, y, resolved_cutoff(dt))
+        rms = float(np.sqrt(np.mean(hf**2)))
+        label = f"{scheme} (RMS {rms:.2g} N{', clipped' if np.abs(hf).max() > limit else ''})"
+        ax.plot(t, hf, color=color, lw=0.9, label=label, zorder=z)
     ax.set(
         xlabel="time t (s)",
         ylabel="N − low-pass(N) (N)",
-        ylim=(-0.06, 0.06),
+        ylim=(-limit, limit),
         title=f"pendulum, Δt = {dt * 1e3:g} ms: N above {resolved_cutoff(dt):.1f} Hz",
     )
     ax.legend(fontsize=8)
