@@ -193,3 +193,15 @@ def test_cli_subcommand(tmp_path, capsys):
     bad = parser.parse_args(["spectral", "--integrator", "generalised-alpha", "--out", str(tmp_path)])
     assert bad.func(bad) == 2
     assert "did you mean" in capsys.readouterr().err
+
+
+def test_cli_default_schemes_include_em_and_ed2(tmp_path, capsys):
+    """The command that makes docs/figures/spectral.png (``reissner spectral --out DIR``), on 3 points."""
+    parser = argparse.ArgumentParser(prog="reissner")
+    sub = parser.add_subparsers(dest="command")
+    cli_spectral.add_parser(sub)
+    args = parser.parse_args(["spectral", "--points", "3", "--out", str(tmp_path)])
+    assert args.func(args) == 0
+    out = capsys.readouterr().out
+    assert "energy-momentum" in out and "energy-decaying-2(" in out
+    assert (tmp_path / "spectral.png").stat().st_size > 10_000

@@ -272,32 +272,54 @@ def write_tables(ds, out_dir: str | Path, stem: str = "spectral") -> list[Path]:
     return [csv, nc]
 
 
-def plot_spectral(ds, path: str | Path) -> Path:
-    """The three-panel figure (spectral radius, damping ratio, relative period error against Ω, log axes) of a
-    :func:`spectral_study`; ξ and the period error on log axes where positive (ξ = 0 of the conservative
-    schemes and ξ at the round-off level, ξΩ < 1e-12, are not drawn). Returns the path."""
+#: Line styles cycled over the schemes of :func:`plot_spectral`, from wide to thin, each with its own dash:
+#: several schemes coincide (ρ = 1 of the conservative ones; ξ and the period error at small Ω), and drawn
+#: this way each remains visible where it lies on another.
+_LINESTYLES = ("-", (0, (6, 3)), (0, (3, 2)), (0, (1, 1.5)), (0, (6, 2, 1, 2)), (0, (8, 2, 1, 2, 1, 2)))
+
+
+def plot_spectral(ds, path: str | Path, period_omega_max: float = 2.0) -> Path:
+    """The three-panel figure of a :func:`spectral_study` against Ω = ωΔt: spectral radius (log Ω); damping
+    ratio ξ (log–log, where positive: ξ = 0 of the conservative schemes and ξ at the round-off level, ξΩ <
+    1e-12, are not drawn); and the period error divided by Ω², (T̄/T − 1)/Ω², for Ω ≤ ``period_omega_max``,
+    where the schemes separate (the trapezoidal family tends to 1/12, a scheme of two half-steps to 1/48;
+    on log–log axes all lie on Ω²/c lines that cannot be told apart). Returns the path."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6), layout="constrained")
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5.0), layout="constrained")
     W = ds["Omega"].values
-    for label in ds["scheme"].values:
+    labels = [str(x) for x in ds["scheme"].values]
+    n = len(labels)
+    for i, label in enumerate(labels):
         sel = ds.sel(scheme=label)
-        (line,) = axes[0].semilogx(W, sel["spectral_radius"].values, label=str(label))
-        for ax, name in ((axes[1], "damping_ratio"), (axes[2], "period_error")):
-            y = sel[name].values.copy()
-            # not drawn: ξ whose 1 − |λ| ≈ ξΩ is at the round-off level of the computed |λ| (~1e-12)
-            hidden = ~(y * W > 1e-12) if name == "damping_ratio" else ~(y > 1e-12)
-            y[hidden] = np.nan
-            ax.loglog(W, y, color=line.get_color())
+        style = {
+            "color": f"C{i % 10}",
+            "ls": _LINESTYLES[i % len(_LINESTYLES)],
+            "lw": 3.2 - 2.2 * i / max(n - 1, 1),  # the first drawn is the widest and lies underneath
+            "zorder": 2 + i,
+        }
+        axes[0].semilogx(W, sel["spectral_radius"].values, label=label, **style)
+        xi = sel["damping_ratio"].values.copy()
+        # not drawn: ξ whose 1 − |λ| ≈ ξΩ is at the round-off level of the computed |λ| (~1e-12)
+        xi[~(xi * W > 1e-12)] = np.nan
+        axes[1].loglog(W, xi, **style)
+        resolved = W <= period_omega_max
+        axes[2].semilogx(W[resolved], sel["period_error"].values[resolved] / W[resolved] ** 2, **style)
     axes[0].set(xlabel="Ω = ωΔt", ylabel="spectral radius ρ", ylim=(-0.02, 1.05), title="spectral radius")
     axes[1].set(xlabel="Ω = ωΔt", ylabel="damping ratio ξ", title="algorithmic damping (ξ > 0 shown)")
-    axes[2].set(xlabel="Ω = ωΔt", ylabel="T̄/T − 1", title="relative period error")
+    axes[2].set(
+        xlabel="Ω = ωΔt",
+        ylabel="(T̄/T − 1) / Ω²",
+        title=f"relative period error over Ω², Ω ≤ {period_omega_max:g}",
+    )
+    axes[2].axhline(1 / 12, color="0.3", lw=0.6, ls=":")
+    axes[2].axhline(1 / 48, color="0.3", lw=0.6, ls=":")
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=8, loc="lower left")
+    fig.legend(loc="outside lower center", ncol=min(n, 4), fontsize=8, frameon=False)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=130)

@@ -29,6 +29,8 @@ DEFAULT_SCHEMES = (
     "newmark:beta=0.3025,gamma=0.6",
     "hht:rho_inf=0.8",
     "generalized-alpha:rho_inf=0.5",
+    "energy-momentum",
+    "energy-decaying-2:rho_inf=0.5",
 )
 
 
@@ -46,7 +48,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         action="append",
         metavar="NAME[:k=v,...]",
         help="integrator, repeatable; parameters after a colon, e.g. generalized-alpha:rho_inf=0.8, named "
-        f"as in the model file ({', '.join(parameter_names())}; docs/schemes.md) (default: a set of eight "
+        f"as in the model file ({', '.join(parameter_names())}; docs/schemes.md) (default: a set of ten "
         "schemes)",
     )
     p.add_argument("--out", default="spectral", metavar="DIR", help="output directory (default: spectral)")
