@@ -48,3 +48,20 @@ def test_snapshot_indices(dynamic_ds):
 def test_animation_format_is_checked(dynamic_ds, tmp_path):
     with pytest.raises(ValueError, match=".gif or .mp4"):
         animate(dynamic_ds, tmp_path / "a.avi")
+
+
+def test_round_off_resultants_are_not_drawn_as_signal(tmp_path):
+    """The four-bar's weightless hinged rocker is a two-force member: its Q and M are round-off of the stiff
+    section (about 1e-6 N and 1e-14 N m against N of a few N) and are stated, not drawn; the flexible
+    coupler's are drawn."""
+    from reissner.model.library import seed_four_bar
+    from reissner.plotting.figures import negligible_resultants, plot_resultants
+
+    model = seed_four_bar(4)
+    ds = result_to_dataset(simulate(model, "energy-conserving", dt=2e-3, t_end=0.05), model=model)
+    rocker, coupler = model.member("rocker").elements[0], model.member("coupler").elements[0]
+    hidden = negligible_resultants(ds, rocker)
+    assert set(hidden) == {"Q", "M"} and hidden["Q"] < 1e-4 and hidden["M"] < 1e-10
+    assert negligible_resultants(ds, coupler) == {}
+    path = plot_resultants(ds, tmp_path / "resultants.png", [coupler, rocker])
+    assert path.stat().st_size > 10_000

@@ -21,6 +21,7 @@ __all__ = [
     "plot_momentum",
     "plot_displacements",
     "plot_resultants",
+    "negligible_resultants",
     "plot_shapes",
     "STYLE",
 ]
@@ -131,8 +132,14 @@ def _labels(ds, attr: str, indices: Sequence[int], kind: str) -> list[str]:
 
 def _legend(ax, ncols: int) -> None:
     """Legend in one row above the axes, out of the data."""
-    ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncols=max(1, ncols), borderaxespad=0.2,
-              handlelength=2.2, columnspacing=1.5)
+    ax.legend(
+        loc="lower left",
+        bbox_to_anchor=(0.0, 1.0),
+        ncols=max(1, ncols),
+        borderaxespad=0.2,
+        handlelength=2.2,
+        columnspacing=1.5,
+    )
 
 
 def default_nodes(ds) -> list[int]:
@@ -221,18 +228,59 @@ def plot_displacements(ds, path: str | Path, nodes: Sequence[int] | None = None)
 
 @_style
 def plot_resultants(ds, path: str | Path, elements: Sequence[int] | None = None) -> Path:
-    """Axial force N, shear force Q (N) and bending moment M (N m) of ``elements`` against time (or λ)."""
+    """Axial force N, shear force Q (N) and bending moment M (N m) of ``elements`` against time (or λ).
+
+    A Q or M history whose peak is below :data:`NEGLIGIBLE` times the element's peak |N| (for M, times |N|
+    and the element's length) is not drawn as a signal: it is either negligible against N or, as in a
+    weightless hinged link (a two-force member), round-off of the stiff section (GA·ε·ℓ/L). Its panel
+    states its peak instead."""
     t, _ = _axis(ds)
     elements = default_elements(ds) if elements is None else [int(e) for e in elements]
     labels = _labels(ds, "plot_element_labels", elements, "element")
     fig = _figure(5.0)
     axes = fig.subplots(3, 1, sharex=True)
+    notes: dict[int, list[str]] = {1: [], 2: []}
     for k, (e, label) in enumerate(zip(elements, labels, strict=True)):
         style = {"color": f"C{k % 10}", "label": label, "lw": 1.0, **_markers(ds)}
-        for ax, name in zip(axes, ("N", "Q", "M"), strict=True):
+        hidden = negligible_resultants(ds, e)
+        for row, (ax, name) in enumerate(zip(axes, ("N", "Q", "M"), strict=True)):
+            if name in hidden:
+                unit = "N" if name == "Q" else "N m"
+                notes[row].append(
+                    f"{label}: |{name}| ≤ {hidden[name]:.1e} {unit} (< {NEGLIGIBLE:g}·|N|), not drawn"
+                )
+                ax.plot([], [], **style)  # keeps the colour order of the legend
+                continue
             ax.plot(t, ds[name].values[:, e], **style)
+    for row, lines in notes.items():
+        if lines:
+            axes[row].text(0.01, 0.97, "\n".join(lines), transform=axes[row].transAxes, va="top", fontsize=7)
     ylabels = ("axial force $N$ (N)", "shear force $Q$ (N)", "moment $M$ (N m)")
     return _finish_stack(fig, axes, ylabels, labels, ds, path)
+
+
+#: Relative size below which plot_resultants does not draw Q (M) as a signal: peak |Q| (|M| / L_e) below
+#: this times the element's peak |N|.
+NEGLIGIBLE = 1e-5
+
+
+def negligible_resultants(ds, e: int) -> dict[str, float]:
+    """Of Q and M of element e, those :func:`plot_resultants` does not draw, with their peak (N, N m):
+    peak |Q| < NEGLIGIBLE·peak |N|, peak |M| < NEGLIGIBLE·peak |N|·L_e."""
+    if ds.sizes.get("time", ds.sizes.get("step", 0)) == 0:
+        return {}
+    peak = {name: float(np.nanmax(np.abs(ds[name].values[:, e]))) for name in ("N", "Q", "M")}
+    limit = {"Q": NEGLIGIBLE * peak["N"], "M": NEGLIGIBLE * peak["N"] * _element_length(ds, e)}
+    return {name: peak[name] for name in ("Q", "M") if peak[name] < limit[name]}
+
+
+def _element_length(ds, e: int) -> float:
+    """Reference length (m) of element e from the dataset's x0, y0 and connectivity; 1 without them."""
+    if not {"x0", "y0", "connectivity"} <= set(ds.variables):
+        return 1.0
+    a, b = (int(i) for i in ds["connectivity"].values[e][[0, -1]])
+    x0, y0 = ds["x0"].values, ds["y0"].values
+    return float(np.hypot(x0[b] - x0[a], y0[b] - y0[a]))
 
 
 def _markers(ds) -> dict:
