@@ -8,14 +8,14 @@ from numba import njit
 
 import reissner
 from reissner.assembly import Assembly
-from reissner.assembly.compiled import add_beams, add_springs, begin_matrix, gather_free, residual_norms
+from reissner.assembly.compiled import add_beams_u, add_springs_u, begin_matrix, gather_free, residual_norms
 from reissner.integrators import State, TwoPointScheme
-from reissner.integrators.midpoint import finish_two_point, predict_two_point
+from reissner.integrators.midpoint import DQ, U, finish_two_point, predict_two_point
 from reissner.model.library import flying_beam
 from reissner.solvers import LinearSystem
 from reissner.solvers.banded import band_index, gbtrf, gbtrs
-from reissner.solvers.compiled_newton import AUX, DV, FINT, FULL, INERTIA, Q2, Q
-from reissner.solvers.driver import QN, VN, drive
+from reissner.solvers.compiled_newton import AUX, DV, FINT, FULL, INERTIA
+from reissner.solvers.driver import QLO, QN, VN, drive
 
 from conftest import assert_steps_agree, paired_steps, pinned_model
 
@@ -130,7 +130,7 @@ def test_chunks_of_one_step_give_the_chunked_results(integrator):
 # ------------------------------------------------------------------- a scheme defined in a test file
 # The θ-method Δq = Δt[(1 − θ) v_n + θ v_{n+1}], M Δv/Δt + f_int(q_n + θΔq) = f_ext(t_n + θΔt): the
 # vectorised step on TwoPointScheme's interface and three compiled kernels over the same model, Newton
-# and loop (θ = ½ is the plain mid-point rule).
+# and loop (θ = ½ is the plain mid-point rule); the compiled unknown is Δq, the mid-point family's.
 
 
 @njit(error_model="numpy")
@@ -138,20 +138,20 @@ def _evaluate_theta(m, w, s, c, need):
     theta = 0.5 + s.par[1]
     dt = c[0]
     qn, vn = s.state[QN], s.state[VN]
-    q, qt, dv, fint = w.v[Q], w.v[Q2], w.v[DV], w.v[FINT]
+    u, dq, dv, fint = w.v[U], w.v[DQ], w.v[DV], w.v[FINT]
     inertia, full, load = w.v[INERTIA], w.v[FULL], w.v[AUX]
-    gather_free(m, w.x, q)
+    gather_free(m, w.x, dq)
     for g in range(qn.shape[0]):
-        dv[g] = ((q[g] - qn[g]) / dt - vn[g]) / theta
+        dv[g] = (dq[g] / dt - vn[g]) / theta
         fint[g] = 0.0
         inertia[g] = m.pmass[g] * dv[g]
-        qt[g] = qn[g] + theta * (q[g] - qn[g])
     mc = 1.0 / (theta * dt * dt)
     if need:
         begin_matrix(m, w.ab, mc)
     on = need or not need
-    add_beams(m, w, qt, qt, 0.0, 1.0, theta, mc, dv, fint, inertia, w.el[0], w.el[3], need, on)
-    add_springs(m, w.ab, qt, qt, 0.5, 0.5, theta, fint, need)
+    # f_int at q_n + θΔq: the displacements u_n + θΔq, tangent θ K
+    add_beams_u(m, w, u, dq, theta, 0.0, 0.0, 1.0, theta, mc, dv, fint, inertia, w.el[0], w.el[3], need, on)
+    add_springs_u(m, w.ab, qn, s.state[QLO], dq, theta, theta, fint, need)
     for g in range(qn.shape[0]):
         full[g] = inertia[g] / dt + fint[g] - load[g]
     return residual_norms(m, full, w.rhs, inertia, 1.0 / dt, fint, 1.0, load, 1.0, load, 1.0)

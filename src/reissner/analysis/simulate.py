@@ -442,9 +442,10 @@ def simulate(
         count = next_jump(first, min(chunks.capacity, n_steps - first + 1))
         q, v = state.q.copy(), state.v.copy()
         a = state.extra["a"].copy() if "a" in state.extra else np.zeros_like(q)
+        lo = np.array(state.extra["q_lo"], dtype=float) if "q_lo" in state.extra else None
         sums = np.array([acc.work, acc.work_reactions, acc.d_alpha, acc.d_beta])
         total0, fact0, batched0 = iterations.total, assembly.system.n_factorizations, n_batched
-        done, status, _ = chunks.run(q, v, a, state.t, first, count, sums, iterations.as_array())
+        done, status, _ = chunks.run(q, v, a, state.t, first, count, sums, iterations.as_array(), q_lo=lo)
         r = 0
         for k in range(done) if every_step else _saved_in(first, done, save_every, n_steps):
             step, its, t = first + k, int(chunks.its[k]), float(chunks.times[k + 1])
@@ -455,7 +456,14 @@ def simulate(
             n_batched = batched0 + k + 1
 
             def saved_step(r=r, step=step, its=its, t=t):
-                st = _state(t, chunks.rec_q[r].copy(), chunks.rec_v[r].copy(), chunks.rec_a[r], state)
+                st = _state(
+                    t,
+                    chunks.rec_q[r].copy(),
+                    chunks.rec_v[r].copy(),
+                    chunks.rec_a[r],
+                    state,
+                    chunks.rec_lo[r],
+                )
                 T, V, Vg, px, py, h = chunks.rec_sc[r, :6]
                 return st, acc.make_record(step, st, its, T, V, Vg, (px, py, h), chunks.rec_res[r].copy())
 
@@ -464,7 +472,7 @@ def simulate(
                 return k + 1, False, stopped
             r += saved
         if done:
-            state = _state(float(chunks.times[done]), q, v, a, state)
+            state = _state(float(chunks.times[done]), q, v, a, state, lo)
             iterations.restore(chunks.cnt[done - 1])
             assembly.system.n_factorizations = fact0 + iterations.total - total0
             acc.sync(sums, chunks.data.state[REACT].copy())
@@ -566,9 +574,13 @@ def _jump_nodes(assembly, times) -> np.ndarray:
     return out
 
 
-def _state(t: float, q: np.ndarray, v: np.ndarray, a: np.ndarray, like: State) -> State:
-    """A State at t with q, v and, for schemes that carry accelerations (``like.extra["a"]``), a."""
-    return State(t, q, v, {**like.extra, "a": a.copy()} if "a" in like.extra else dict(like.extra))
+def _state(t: float, q: np.ndarray, v: np.ndarray, a: np.ndarray, like: State, q_lo=None) -> State:
+    """A State at t with q, v and, for schemes that carry accelerations (``like.extra["a"]``), a, and for
+    those that carry the compensation of q (``like.extra["q_lo"]``), q_lo."""
+    extra = {**like.extra, "a": a.copy()} if "a" in like.extra else dict(like.extra)
+    if "q_lo" in like.extra and q_lo is not None:
+        extra["q_lo"] = np.array(q_lo, dtype=float)
+    return State(t, q, v, extra)
 
 
 def _advance(integrator, assembly, state, h, newton, control, acc, cutbacks, depth):

@@ -99,7 +99,9 @@ class _Oscillator:
         start = integrator.init(self.asm, State(0.0, self.q_ref.copy(), v0))
         n = self.asm.n_dofs
         self.extra = dict(start.extra)
-        self.keys = sorted(k for k, x in start.extra.items() if isinstance(x, np.ndarray) and x.shape == (n,))
+        self.keys = sorted(  # q_lo: the compensation of q, part of q, not a state component of its own
+            k for k, x in start.extra.items() if isinstance(x, np.ndarray) and x.shape == (n,) and k != "q_lo"
+        )
 
     @property
     def size(self) -> int:
@@ -119,7 +121,8 @@ class _Oscillator:
 
     def vector(self, s: State) -> np.ndarray:
         d = self.dof
-        return np.array([s.q[d] - self.q_ref[d], s.v[d], *(s.extra[k][d] for k in self.keys)])
+        u = s.q[d] - self.q_ref[d] + (s.extra["q_lo"][d] if "q_lo" in s.extra else 0.0)
+        return np.array([u, s.v[d], *(s.extra[k][d] for k in self.keys)])
 
     def matrix(self, Omega: float, newton: NewtonOptions) -> np.ndarray:
         # ω = 1 (k = m = 1), so Δt = Ω and the state (u, v, a) is already in units of (u, ωu, ω²u).

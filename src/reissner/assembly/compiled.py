@@ -4,7 +4,9 @@ and the measures (energies, momenta, resultants) computed from it — the only c
 A :class:`CompiledModel` holds plain arrays only (shapes in brackets; ne linear elements, nd dofs, nf free
 dofs, ns springs, nn nodes, nl loads):
 
-- beam group (order 1): props [ne, 7] (:func:`~reissner.elements.linear_numba.element_properties`),
+- beam group (order 1): props [ne, 13] (:func:`~reissner.elements.linear_numba.compensated_properties`:
+  the 7 columns of :func:`~reissner.elements.linear_numba.element_properties` and the reference
+  configuration's),
   edofs [ne, 6], emass [ne, 6, 6] consistent mass (kg, kg m²);
 - springs: sdofs [ns, 2] (column 1 −1 for a grounded spring), sk [ns] (N/m or N m/rad), sref [ns, 2]
   the dofs' unstressed values;
@@ -40,8 +42,8 @@ import numpy as np
 from numba import njit
 from numba.extending import overload
 
-from reissner.elements.lagrange_numba import MAX_DOFS, lagrange_kernel, lagrange_tables
-from reissner.elements.linear_numba import element_kernel
+from reissner.elements.lagrange_numba import MAX_DOFS, lagrange_kernel, lagrange_kernel_u, lagrange_tables
+from reissner.elements.linear_numba import compensated_properties, element_kernel, element_kernel_u
 
 __all__ = [
     "CompiledModel",
@@ -145,7 +147,11 @@ def _build(assembly) -> CompiledModel:
     is_rot[assembly.node_dofs[:, 2]] = 1
     nl = assembly._load_table.shape[0]
     return CompiledModel(
-        props=np.ascontiguousarray(assembly._props, dtype=float),
+        props=compensated_properties(
+            np.asarray(assembly._props, dtype=float),
+            assembly.elements.dofs,
+            np.asarray(assembly.q0, dtype=float),
+        ),
         edofs=np.ascontiguousarray(assembly.elements.dofs, dtype=np.int64),
         emass=np.ascontiguousarray(emass, dtype=float),
         pmass=np.ascontiguousarray(assembly.point_mass, dtype=float),
@@ -228,26 +234,36 @@ def round_off_floor(m, q, mass_coeff):  # pragma: no cover
 
 
 @njit(cache=True, error_model="numpy")
-def measures(m, q, v, res, out):  # pragma: no cover
-    """Energies and momenta of the state (q, v) [nd]: out[0:6] = T, V, V_g (J), P_x, P_y (kg m/s), H about
-    the origin (kg m²/s); res [n_segments, 3] the material resultants (N, Q, M) at each segment's Gauss
-    point (in segment order). V includes the springs; V_g is measured from the reference configuration."""
-    props, edofs, emass = m.props, m.edofs, m.emass
+def measures(m, q, qlo, v, res, out):  # pragma: no cover
+    """Energies and momenta of the state (q + qlo, v) [nd] (qlo the compensation of the schemes that carry
+    one, else zeros): out[0:6] = T, V, V_g (J), P_x, P_y (kg m/s), H about the origin (kg m²/s); res
+    [n_segments, 3] the material resultants (N, Q, M) at each segment's Gauss point (in segment order). V
+    includes the springs; V_g is measured from the reference configuration. The strains are formed from
+    the displacements (q − q0) + qlo as :func:`~reissner.elements.linear_numba.element_kernel_u` forms them,
+    so that V and the resultants agree with the forces of the compensated steps at any load size."""
+    props, edofs, emass, q0 = m.props, m.edofs, m.emass, m.q0
     T = 0.0
     V = 0.0
     px = 0.0
     py = 0.0
     H = 0.0
     for e in range(props.shape[0]):
-        L, th0, EA, GA, EI = props[e, 0], props[e, 1], props[e, 4], props[e, 5], props[e, 6]
+        L, EA, GA, EI = props[e, 0], props[e, 4], props[e, 5], props[e, 6]
         d = edofs[e]
-        rpx = (q[d[3]] - q[d[0]]) / L
-        rpy = (q[d[4]] - q[d[1]]) / L
-        thg = th0 + 0.5 * (q[d[2]] + q[d[5]])
-        kappa = (q[d[5]] - q[d[2]]) / L
-        c, s = np.cos(thg), np.sin(thg)
-        g0 = (c * rpx + s * rpy) - props[e, 2]
-        g1 = (-s * rpx + c * rpy) - props[e, 3]
+        u0, u1, u2 = (
+            (q[d[0]] - q0[d[0]]) + qlo[d[0]],
+            (q[d[1]] - q0[d[1]]) + qlo[d[1]],
+            (q[d[2]] - q0[d[2]]) + qlo[d[2]],
+        )
+        u3, u4, u5 = (
+            (q[d[3]] - q0[d[3]]) + qlo[d[3]],
+            (q[d[4]] - q0[d[4]]) + qlo[d[4]],
+            (q[d[5]] - q0[d[5]]) + qlo[d[5]],
+        )
+        g0, g1 = _strain_u(
+            props[e, 7], props[e, 8], props[e, 9], props[e, 10], (u3 - u0) / L, (u4 - u1) / L, 0.5 * (u2 + u5)
+        )
+        kappa = props[e, 12] + (u5 - u2) / L
         r = m.row_seg[e]
         res[r, 0] = EA * g0
         res[r, 1] = GA * g1
@@ -269,7 +285,7 @@ def measures(m, q, v, res, out):  # pragma: no cover
             px += sx
             py += sy
             H += q[d[3 * a]] * sy - q[d[3 * a + 1]] * sx + sr
-    hv, hT, hpx, hpy, hH = higher_order_measures(m, q, v, res)
+    hv, hT, hpx, hpy, hH = higher_order_measures(m, q, qlo, v, res)
     V += hv
     T += hT
     px += hpx
@@ -285,13 +301,13 @@ def measures(m, q, v, res, out):  # pragma: no cover
         H += m.pm[n] * (x * vy - y * vx) + m.pj[n] * v[nd_[n, 2]]
     for k in range(m.sk.shape[0]):
         g0, g1 = m.sdofs[k, 0], m.sdofs[k, 1]
-        u = q[g0] - m.sref[k, 0]
+        u = (q[g0] - m.sref[k, 0]) + qlo[g0]
         if g1 >= 0:
-            u -= q[g1] - m.sref[k, 1]
+            u -= (q[g1] - m.sref[k, 1]) + qlo[g1]
         V += 0.5 * m.sk[k] * u * u
     Vg = 0.0
     for g in range(q.shape[0]):
-        Vg -= m.grav[g] * (q[g] - m.q0[g])
+        Vg -= m.grav[g] * ((q[g] - m.q0[g]) + qlo[g])
     out[0] = 0.5 * T
     out[1] = V
     out[2] = Vg
@@ -300,8 +316,19 @@ def measures(m, q, v, res, out):  # pragma: no cover
     out[5] = H
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _strain_u(r0x, r0y, c0, s0, ux, uy, phi):  # pragma: no cover
+    """Γ − Γ₀ = (R(θ) − R(θ_r))ᵀ r₀′ + R(θ)ᵀ u′ at θ = θ_r + φ (cos θ_r = c0, sin θ_r = s0), as
+    :func:`~reissner.elements.linear_numba.element_kernel_u` forms it."""
+    h = np.sin(0.5 * phi)
+    cm, sp = -2.0 * h * h, np.sin(phi)
+    dc, ds = c0 * cm - s0 * sp, s0 * cm + c0 * sp
+    c, s = c0 + dc, s0 + ds
+    return (dc * r0x + ds * r0y) + (c * ux + s * uy), (-ds * r0x + dc * r0y) + (-s * ux + c * uy)
+
+
 @njit(cache=True, error_model="numpy")
-def lagrange_measures(m, q, v, res):  # pragma: no cover
+def lagrange_measures(m, q, qlo, v, res):  # pragma: no cover
     """The higher-order group's part of :func:`measures`: (V (J), vᵀMv (2 J), P_x, P_y (kg m/s), H about the
     origin (kg m²/s)); its resultants into res [n_segments, 3]."""
     hd, hg, hm = m.hdofs, m.hgauss, m.hmass
@@ -315,19 +342,28 @@ def lagrange_measures(m, q, v, res):  # pragma: no cover
         n = p + 1
         for g in range(p):
             gp = hg[e, g]
-            rpx = 0.0
-            rpy = 0.0
-            th = 0.0
+            r0x = 0.0
+            r0y = 0.0
+            th_r = gp[1]
+            k0 = 0.0
+            ux = 0.0
+            uy = 0.0
+            phi = 0.0
             kappa = 0.0
             for a in range(n):
-                rpx += gp[12 + a] * q[hd[e, 3 * a]]
-                rpy += gp[12 + a] * q[hd[e, 3 * a + 1]]
-                th += gp[8 + a] * q[hd[e, 3 * a + 2]]
-                kappa += gp[12 + a] * q[hd[e, 3 * a + 2]]
-            th += gp[1]
-            c, s = np.cos(th), np.sin(th)
-            g0 = (c * rpx + s * rpy) - gp[2]
-            g1 = (-s * rpx + c * rpy) - gp[3]
+                ix, iy, it = hd[e, 3 * a], hd[e, 3 * a + 1], hd[e, 3 * a + 2]
+                Da, Na = gp[12 + a], gp[8 + a]
+                r0x += Da * m.q0[ix]
+                r0y += Da * m.q0[iy]
+                th_r += Na * m.q0[it]
+                k0 += Da * m.q0[it]
+                ux += Da * ((q[ix] - m.q0[ix]) + qlo[ix])
+                uy += Da * ((q[iy] - m.q0[iy]) + qlo[iy])
+                ut = (q[it] - m.q0[it]) + qlo[it]
+                phi += Na * ut
+                kappa += Da * ut
+            kappa += k0
+            g0, g1 = _strain_u(r0x, r0y, np.cos(th_r), np.sin(th_r), ux, uy, phi)
             r = m.row_seg[hd[e, 13 + g]]
             res[r, 0] = gp[4] * g0
             res[r, 1] = gp[5] * g1
@@ -404,6 +440,39 @@ def add_beams(
 
 
 @njit(cache=True, error_model="numpy")
+def add_beams_u(
+    m, w, u, du, wa, wb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
+):  # pragma: no cover
+    """:func:`add_beams` between the configurations q0 + u_a and q0 + u_a + Δ, u_a = u + wa du and
+    Δ = wb du (u [nd] the displacements from the reference, du [nd] the step's increments): the kernels on
+    displacements (:func:`~reissner.elements.linear_numba.element_kernel_u`), whose strains keep their
+    relative precision however small the motion. The tangent is with respect to du scaled as in
+    :func:`add_beams` (``kscale``, ``s``)."""
+    edofs, emass = m.edofs, m.emass
+    ab = w.ab
+    xa, xb, fe, Ke = w.r6[0], w.r6[1], w.r6[2], w.Ke
+    for e in range(edofs.shape[0]):
+        for a in range(6):
+            g = edofs[e, a]
+            xa[0, a] = u[g] + wa * du[g]
+            xb[0, a] = wb * du[g]
+        element_kernel_u(m.props, e, xa, xb, 0, alpha, s, need, fe, Ke, stress, dstrain, 0)
+        for a in range(6):
+            g = edofs[e, a]
+            fint[g] += fe[0, a]
+            if inert:
+                t = 0.0
+                for b in range(6):
+                    t += emass[e, a, b] * dv[edofs[e, b]]
+                inertia[g] += t
+        if need:
+            add_element_matrix(m, ab, e, Ke, kscale, mass_coeff)
+    higher_order_beams_u(
+        m, w, u, du, wa, wb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
+    )
+
+
+@njit(cache=True, error_model="numpy")
 def add_lagrange_beams(
     m, w, qa, qb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
 ):  # pragma: no cover
@@ -411,12 +480,39 @@ def add_lagrange_beams(
     :func:`~reissner.elements.lagrange_numba.lagrange_kernel` added to fint, M dv to inertia (if inert),
     ``kscale · (∂f/∂qb + s ∂f/∂qa) + mass_coeff · M`` to the band storage (if need); the Gauss points'
     outputs in their rows of stress, dstrain. w.Kb[0] holds the element tangent."""
+    _lagrange_beams(
+        m, w, qa, qb, False, 0.0, 1.0, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need,
+        inert,
+    )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def add_lagrange_beams_u(
+    m, w, u, du, wa, wb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
+):  # pragma: no cover
+    """:func:`add_beams_u` for the higher-order group (called by it), with
+    :func:`~reissner.elements.lagrange_numba.lagrange_kernel_u`."""
+    _lagrange_beams(
+        m, w, u, du, True, wa, wb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need,
+        inert,
+    )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _lagrange_beams(
+    m, w, qa, qb, comp, wa, wb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
+):  # pragma: no cover
     hd, hm, band_of = m.hdofs, m.hmass, m.band_of
     ab = w.ab
     Ke = w.Kb[0]
     kv = 2 * m.band[0]
     for e in range(hd.shape[0]):
-        lagrange_kernel(m.hgauss, hd, e, qa, qb, alpha, s, need, fint, Ke, stress, dstrain)
+        if comp:
+            lagrange_kernel_u(
+                m.hgauss, hd, e, m.q0, qa, qb, wa, wb, alpha, s, need, fint, Ke, stress, dstrain
+            )
+        else:
+            lagrange_kernel(m.hgauss, hd, e, qa, qb, alpha, s, need, fint, Ke, stress, dstrain)
         nd = 3 * (hd[e, 12] + 1)
         if inert:
             for a in range(nd):
@@ -507,6 +603,68 @@ def add_springs(m, ab, qa, qb, wb, wa, tw, fint, need):  # pragma: no cover
             if r0 >= 0 and r1 >= 0:  # within the band: the system's pattern has the springs' dof pairs
                 ab[r1, kv + r0 - r1] -= t
                 ab[r0, kv + r1 - r0] -= t
+
+
+@njit(cache=True, error_model="numpy")
+def internal_force_u(m, w, qn, qlo, u, out, stress):  # pragma: no cover
+    """out = f_int(q) [nd] of the beams and springs at q = q0 + u, u [nd] the displacements
+    (q0 + u = qn + qlo, qn [nd] rounded, qlo its compensation); stress [n_rows, 3] the resultants."""
+    for g in range(u.shape[0]):
+        out[g] = 0.0
+    no = u.shape[0] < 0  # a runtime False
+    add_beams_u(m, w, u, u, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, u, out, out, stress, w.el[4], no, no)
+    add_springs_u(m, w.ab, qn, qlo, u, 0.0, 0.0, out, no)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def add_springs_u(m, ab, qn, qlo, du, wd, tw, fint, need):  # pragma: no cover
+    """The springs' force K u, u = (qn − reference) + qlo + wd du (qn [nd] rounded, qlo its compensation,
+    du [nd] the step's increments), added to fint, and tw · K to the band storage ab (if need)."""
+    sdofs, sk, sref, band_of = m.sdofs, m.sk, m.sref, m.band_of
+    kv = 2 * m.band[0]
+    for k in range(sdofs.shape[0]):
+        st = sk[k]
+        g0, g1 = sdofs[k, 0], sdofs[k, 1]
+        u0 = ((qn[g0] - sref[k, 0]) + qlo[g0]) + wd * du[g0]
+        if g1 < 0:  # grounded: K = k [[1]]
+            fint[g0] += st * u0
+            if need:
+                r0 = band_of[g0]
+                if r0 >= 0:
+                    ab[r0, kv] += tw * st
+            continue
+        u1 = ((qn[g1] - sref[k, 1]) + qlo[g1]) + wd * du[g1]
+        fint[g0] += st * u0 + -st * u1  # K = k [[1, −1], [−1, 1]]
+        fint[g1] += -st * u0 + st * u1
+        if need:
+            t = tw * st
+            r0, r1 = band_of[g0], band_of[g1]
+            if r0 >= 0:
+                ab[r0, kv] += t
+            if r1 >= 0:
+                ab[r1, kv] += t
+            if r0 >= 0 and r1 >= 0:
+                ab[r1, kv + r0 - r1] -= t
+                ab[r0, kv + r1 - r0] -= t
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def strain_dissipation_u(m, du, dstrain):  # pragma: no cover
+    """:func:`strain_dissipation` with the springs' Δu from the step's increments du [nd]."""
+    p = m.props
+    d = 0.0
+    for e in range(p.shape[0]):
+        d += p[e, 0] * (
+            p[e, 4] * dstrain[e, 0] ** 2 + p[e, 5] * dstrain[e, 1] ** 2 + p[e, 6] * dstrain[e, 2] ** 2
+        )
+    d += higher_order_dissipation(m, dstrain)
+    for k in range(m.sdofs.shape[0]):
+        g0, g1 = m.sdofs[k, 0], m.sdofs[k, 1]
+        x = du[g0]
+        if g1 >= 0:
+            x -= du[g1]
+        d += m.sk[k] * x * x
+    return d
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -636,8 +794,15 @@ def higher_order_beams(m, w, qa, qb, alpha, s, ks, mc, dv, fint, inertia, stress
     raise NotImplementedError("compiled code only")
 
 
-def higher_order_measures(m, q, v, res):
+def higher_order_measures(m, q, qlo, v, res):
     """:func:`lagrange_measures`, or zeros on a model without higher-order elements (compiled code)."""
+    raise NotImplementedError("compiled code only")
+
+
+def higher_order_beams_u(
+    m, w, u, du, wa, wb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert
+):
+    """:func:`add_lagrange_beams_u`, or nothing on a model without higher-order elements (compiled code)."""
     raise NotImplementedError("compiled code only")
 
 
@@ -663,10 +828,23 @@ def _ol_beams(m, w, qa, qb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain
 
 
 @overload(higher_order_measures)
-def _ol_measures(m, q, v, res):
+def _ol_measures(m, q, qlo, v, res):
     if _has_group(m):
-        return lambda m, q, v, res: lagrange_measures(m, q, v, res)
-    return lambda m, q, v, res: (0.0, 0.0, 0.0, 0.0, 0.0)
+        return lambda m, q, qlo, v, res: lagrange_measures(m, q, qlo, v, res)
+    return lambda m, q, qlo, v, res: (0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@overload(higher_order_beams_u)
+def _ol_beams_u(m, w, u, du, wa, wb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert):
+    def beams(m, w, u, du, wa, wb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert):
+        add_lagrange_beams_u(
+            m, w, u, du, wa, wb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert
+        )
+
+    def none(m, w, u, du, wa, wb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert):
+        return None
+
+    return beams if _has_group(m) else none
 
 
 @overload(higher_order_mass_times)

@@ -21,7 +21,13 @@ from numba import njit
 
 from reissner.elements.higher_order import LagrangeElementData
 
-__all__ = ["lagrange_tables", "lagrange_kernel", "algorithmic_force_ho_compiled", "MAX_DOFS"]
+__all__ = [
+    "lagrange_tables",
+    "lagrange_kernel",
+    "lagrange_kernel_u",
+    "algorithmic_force_ho_compiled",
+    "MAX_DOFS",
+]
 
 # Columns of the Gauss-point table and of the integer table.
 W_, TH0_, G0X_, G0Y_, EA_, GA_, EI_ = range(7)
@@ -59,6 +65,27 @@ def lagrange_kernel(gauss, dofs, e, qa, qb, alpha, s, tangent, f, K, stress, dst
     global vector f [nd]; writes K[:3(p+1), :3(p+1)] (if tangent; K [12, 12] scratch), and at each Gauss
     point's row r: stress[r] (N_alg, Q_alg, M_alg) and dstrain[r] (ΔΓ₁, ΔΓ₂, Δκ). Scalar arithmetic, as
     the linear kernel. Definitions in :mod:`reissner.elements.higher_order`."""
+    _lagrange(gauss, dofs, e, qa, qb, qa, False, 0.0, 1.0, alpha, s, tangent, f, K, stress, dstrain)
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def lagrange_kernel_u(
+    gauss, dofs, e, q0, ua, du, wa, wb, alpha, s, tangent, f, K, stress, dstrain
+):  # pragma: no cover
+    """:func:`lagrange_kernel` on displacements: the configurations q0 + u_a and q0 + u_a + Δ with
+    u_a = ua + wa du, Δ = wb du [nd] (the reference, the displacements from it and the step's increments
+    with their weights), the strains formed from the
+    displacements as in :func:`~reissner.elements.linear_numba.element_kernel_u` (relative precision at
+    any size, zero in the reference configuration)."""
+    _lagrange(gauss, dofs, e, ua, du, q0, True, wa, wb, alpha, s, tangent, f, K, stress, dstrain)
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def _lagrange(
+    gauss, dofs, e, qa, qb, q0, comp, ca_, cb_, alpha, s, tangent, f, K, stress, dstrain
+):  # pragma: no cover
+    """:func:`lagrange_kernel` (comp False: configurations qa, qb) or :func:`lagrange_kernel_u` (comp
+    True: displacements qa + ca_ qb and increments cb_ qb from the reference q0)."""
     p = dofs[e, ORDER_]
     n = p + 1
     wb = 0.5 + alpha
@@ -87,33 +114,70 @@ def lagrange_kernel(gauss, dofs, e, qa, qb, alpha, s, tangent, f, K, stress, dst
             Na = gp[N_ + a]
             Da = gp[DNDS_ + a]
             ix, iy, it = dofs[e, 3 * a], dofs[e, 3 * a + 1], dofs[e, 3 * a + 2]
-            rax += Da * qa[ix]
-            ray += Da * qa[iy]
-            rbx += Da * qb[ix]
-            rby += Da * qb[iy]
-            dtha += Na * qa[it]
-            dthb += Na * qb[it]
-            ka += Da * qa[it]
-            kb += Da * qb[it]
-        tha = gp[TH0_] + dtha
-        thb = gp[TH0_] + dthb
-        ca, sa = np.cos(tha), np.sin(tha)
-        cb, sb = np.cos(thb), np.sin(thb)
+            if comp:
+                xa, ya, ta = qa[ix] + ca_ * qb[ix], qa[iy] + ca_ * qb[iy], qa[it] + ca_ * qb[it]
+                xb, yb, tb = cb_ * qb[ix], cb_ * qb[iy], cb_ * qb[it]
+            else:
+                xa, ya, ta, xb, yb, tb = qa[ix], qa[iy], qa[it], qb[ix], qb[iy], qb[it]
+            rax += Da * xa
+            ray += Da * ya
+            rbx += Da * xb
+            rby += Da * yb
+            dtha += Na * ta
+            dthb += Na * tb
+            ka += Da * ta
+            kb += Da * tb
+        if comp:  # qa the displacements, qb the increments: strains as element_kernel_u forms them
+            r0x = 0.0
+            r0y = 0.0
+            th_r = gp[TH0_]
+            k0 = 0.0
+            for a in range(n):
+                Da = gp[DNDS_ + a]
+                ix, iy, it = dofs[e, 3 * a], dofs[e, 3 * a + 1], dofs[e, 3 * a + 2]
+                r0x += Da * q0[ix]
+                r0y += Da * q0[iy]
+                th_r += gp[N_ + a] * q0[it]
+                k0 += Da * q0[it]
+            uax, uay, ubx, uby = rax, ray, rax + rbx, ray + rby
+            pa, dp = dtha, dthb
+            pb = pa + dp
+            kb = k0 + (ka + kb)
+            ka = k0 + ka
+            c0, s0 = np.cos(th_r), np.sin(th_r)
+            spa, ha = np.sin(pa), np.sin(0.5 * pa)
+            spb, hb = np.sin(pb), np.sin(0.5 * pb)
+            cma, cmb = -2.0 * ha * ha, -2.0 * hb * hb  # cos φ − 1
+            dca, dsa = c0 * cma - s0 * spa, s0 * cma + c0 * spa
+            dcb, dsb = c0 * cmb - s0 * spb, s0 * cmb + c0 * spb
+            ca, sa, cb, sb = c0 + dca, s0 + dsa, c0 + dcb, s0 + dsb
+            ga0 = (dca * r0x + dsa * r0y) + (ca * uax + sa * uay)
+            ga1 = (-dsa * r0x + dca * r0y) + (-sa * uax + ca * uay)
+            gb0 = (dcb * r0x + dsb * r0y) + (cb * ubx + sb * uby)
+            gb1 = (-dsb * r0x + dcb * r0y) + (-sb * ubx + cb * uby)
+            rax, ray, rbx, rby = r0x + uax, r0y + uay, r0x + ubx, r0y + uby
+            thm = th_r + 0.5 * (pa + pb)
+            half = 0.5 * dp
+        else:
+            tha = gp[TH0_] + dtha
+            thb = gp[TH0_] + dthb
+            ca, sa = np.cos(tha), np.sin(tha)
+            cb, sb = np.cos(thb), np.sin(thb)
+            ga0 = (ca * rax + sa * ray) - gp[G0X_]
+            ga1 = (-sa * rax + ca * ray) - gp[G0Y_]
+            gb0 = (cb * rbx + sb * rby) - gp[G0X_]
+            gb1 = (-sb * rbx + cb * rby) - gp[G0Y_]
+            thm = 0.5 * (tha + thb)
+            half = 0.5 * (thb - tha)
         RTa0 = ca * rax + sa * ray
         RTa1 = -sa * rax + ca * ray
         RTb0 = cb * rbx + sb * rby
         RTb1 = -sb * rbx + cb * rby
-        ga0 = RTa0 - gp[G0X_]
-        ga1 = RTa1 - gp[G0Y_]
-        gb0 = RTb0 - gp[G0X_]
-        gb1 = RTb1 - gp[G0Y_]
         N0 = EA * (wb * gb0 + wa * ga0)
         N1 = GA * (wb * gb1 + wa * ga1)
         M = EI * (wb * kb + wa * ka)
         rmx = 0.5 * (rax + rbx)
         rmy = 0.5 * (ray + rby)
-        thm = 0.5 * (tha + thb)
-        half = 0.5 * (thb - tha)
         z1 = np.cos(half)
         if abs(half) < 1e-2:
             h2 = half * half

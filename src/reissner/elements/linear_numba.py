@@ -15,12 +15,27 @@ from numba import njit
 __all__ = [
     "element_properties",
     "element_kernel",
+    "element_kernel_u",
+    "compensated_properties",
     "algorithmic_force_kernel",
     "algorithmic_force_compiled",
 ]
 
-# Columns of the per-element property table.
+# Columns of the per-element property table, and the further columns of the compensated kernel's.
 L_, TH0, G0X, G0Y, EA_, GA_, EI_ = range(7)
+R0X, R0Y, C0, S0, THR, K0 = range(7, 13)
+
+
+def compensated_properties(props: np.ndarray, dofs: np.ndarray, q0: np.ndarray) -> np.ndarray:
+    """[ne, 13] table of :func:`element_kernel_u`: the columns of ``props`` [ne, 7]
+    (:func:`element_properties`), then the reference configuration's r₀′ (2), cos θ_r, sin θ_r, θ_r (rad)
+    and κ₀ (1/m), computed from q0 [nd] (dofs [ne, 6]) with the arithmetic of :func:`element_kernel`."""
+    L, th0 = props[:, L_], props[:, TH0]
+    x = q0[dofs]
+    th_r = th0 + 0.5 * (x[:, 2] + x[:, 5])
+    cols = [(x[:, 3] - x[:, 0]) / L, (x[:, 4] - x[:, 1]) / L, np.cos(th_r), np.sin(th_r), th_r]
+    cols.append((x[:, 5] - x[:, 2]) / L)
+    return np.ascontiguousarray(np.column_stack([props, *cols]))
 
 
 def element_properties(data) -> np.ndarray:
@@ -38,15 +53,8 @@ def element_kernel(props, e, qa, qb, i, alpha, s, tangent, f, K, stress, dstrain
     writes f[o] [6], K[o] [6, 6] (if tangent), stress[e] (N_alg, Q_alg, M_alg) and dstrain[e]
     (ΔΓ₁, ΔΓ₂, Δκ). Scalar arithmetic only (no views, no scratch arrays): with them the loop ran 2.5× slower.
     Definitions in the module docstring of :mod:`reissner.elements.linear`."""
-    wb = 0.5 + alpha
-    wa = 0.5 - alpha
-    wm = 0.5 * (1.0 + s)
-    wd = 1.0 - s
     L = props[e, L_]
     th0 = props[e, TH0]
-    EA = props[e, EA_]
-    GA = props[e, GA_]
-    EI = props[e, EI_]
     rax = (qa[i, 3] - qa[i, 0]) / L
     ray = (qa[i, 4] - qa[i, 1]) / L
     rbx = (qb[i, 3] - qb[i, 0]) / L
@@ -57,21 +65,80 @@ def element_kernel(props, e, qa, qb, i, alpha, s, tangent, f, K, stress, dstrain
     kb = (qb[i, 5] - qb[i, 2]) / L
     ca, sa = np.cos(tha), np.sin(tha)
     cb, sb = np.cos(thb), np.sin(thb)
+    ga0 = (ca * rax + sa * ray) - props[e, G0X]
+    ga1 = (-sa * rax + ca * ray) - props[e, G0Y]
+    gb0 = (cb * rbx + sb * rby) - props[e, G0X]
+    gb1 = (-sb * rbx + cb * rby) - props[e, G0Y]
+    _element_core(
+        props, e, rax, ray, rbx, rby, ca, sa, cb, sb, 0.5 * (tha + thb), 0.5 * (thb - tha), ka, kb,
+        ga0, ga1, gb0, gb1, alpha, s, tangent, f, K, stress, dstrain, o,
+    )  # fmt: skip
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def element_kernel_u(props, e, ua, du, i, alpha, s, tangent, f, K, stress, dstrain, o):  # pragma: no cover
+    """:func:`element_kernel` on displacements: the configurations q0 + ua[i] and q0 + ua[i] + du[i] (rows
+    of [m, 6] arrays of displacements from the reference q0 and of the step's increments), props [ne, 12]
+    the table of :func:`compensated_properties`. The strains are formed from the displacements,
+    ``Γ = (R(θ) − R(θ_r))ᵀ r₀′ + R(θ)ᵀ u′`` with ``R(θ) − R(θ_r)`` from sin φ and ``cos φ − 1 = −2 sin²(φ/2)``
+    (φ = θ − θ_r), so that they keep their relative precision however small they are (the absolute form
+    rounds them to ε); exactly zero in the reference configuration. Same outputs as
+    :func:`element_kernel`."""
+    L = props[e, L_]
+    r0x, r0y, c0, s0, th_r, k0 = (
+        props[e, R0X], props[e, R0Y], props[e, C0], props[e, S0], props[e, THR], props[e, K0]
+    )  # fmt: skip
+    uax = (ua[i, 3] - ua[i, 0]) / L
+    uay = (ua[i, 4] - ua[i, 1]) / L
+    dux = (du[i, 3] - du[i, 0]) / L
+    duy = (du[i, 4] - du[i, 1]) / L
+    ubx = uax + dux
+    uby = uay + duy
+    pa = 0.5 * (ua[i, 2] + ua[i, 5])
+    dp = 0.5 * (du[i, 2] + du[i, 5])
+    pb = pa + dp
+    ka = k0 + (ua[i, 5] - ua[i, 2]) / L
+    kb = k0 + ((ua[i, 5] + du[i, 5]) - (ua[i, 2] + du[i, 2])) / L
+    spa, ha = np.sin(pa), np.sin(0.5 * pa)
+    spb, hb = np.sin(pb), np.sin(0.5 * pb)
+    cma, cmb = -2.0 * ha * ha, -2.0 * hb * hb  # cos φ − 1
+    dca, dsa = c0 * cma - s0 * spa, s0 * cma + c0 * spa  # cos θ − cos θ_r, sin θ − sin θ_r
+    dcb, dsb = c0 * cmb - s0 * spb, s0 * cmb + c0 * spb
+    ca, sa, cb, sb = c0 + dca, s0 + dsa, c0 + dcb, s0 + dsb
+    ga0 = (dca * r0x + dsa * r0y) + (ca * uax + sa * uay)
+    ga1 = (-dsa * r0x + dca * r0y) + (-sa * uax + ca * uay)
+    gb0 = (dcb * r0x + dsb * r0y) + (cb * ubx + sb * uby)
+    gb1 = (-dsb * r0x + dcb * r0y) + (-sb * ubx + cb * uby)
+    _element_core(
+        props, e, r0x + uax, r0y + uay, r0x + ubx, r0y + uby, ca, sa, cb, sb, th_r + 0.5 * (pa + pb),
+        0.5 * dp, ka, kb, ga0, ga1, gb0, gb1, alpha, s, tangent, f, K, stress, dstrain, o,
+    )  # fmt: skip
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def _element_core(
+    props, e, rax, ray, rbx, rby, ca, sa, cb, sb, thm, half, ka, kb, ga0, ga1, gb0, gb1, alpha, s, tangent,
+    f, K, stress, dstrain, o,
+):  # fmt: skip  # pragma: no cover
+    """The force, resultants and tangent of element e from its configurations' r′ (rax … rby), cos and sin
+    of θ_a, θ_b, θ_m = ½(θ_a + θ_b), half = ½(θ_b − θ_a), curvatures and strains (Γ − Γ₀ at a and b)."""
+    wb = 0.5 + alpha
+    wa = 0.5 - alpha
+    wm = 0.5 * (1.0 + s)
+    wd = 1.0 - s
+    L = props[e, L_]
+    EA = props[e, EA_]
+    GA = props[e, GA_]
+    EI = props[e, EI_]
     RTa0 = ca * rax + sa * ray
     RTa1 = -sa * rax + ca * ray
     RTb0 = cb * rbx + sb * rby
     RTb1 = -sb * rbx + cb * rby
-    ga0 = RTa0 - props[e, G0X]
-    ga1 = RTa1 - props[e, G0Y]
-    gb0 = RTb0 - props[e, G0X]
-    gb1 = RTb1 - props[e, G0Y]
     N0 = EA * (wb * gb0 + wa * ga0)
     N1 = GA * (wb * gb1 + wa * ga1)
     M = EI * (wb * kb + wa * ka)
     rmx = 0.5 * (rax + rbx)
     rmy = 0.5 * (ray + rby)
-    thm = 0.5 * (tha + thb)
-    half = 0.5 * (thb - tha)
     z1 = np.cos(half)
     if abs(half) < 1e-2:
         x2 = half * half

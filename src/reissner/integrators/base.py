@@ -96,7 +96,9 @@ def check_parameter(parameter: Parameter, value) -> float:
 @dataclass(frozen=True)
 class State:
     """Time t (s), configuration q [n_dofs] and velocity v [n_dofs] (dof order x, y, θ per node);
-    ``extra`` holds scheme-specific state (for example accelerations of the Newmark family)."""
+    ``extra`` holds scheme-specific state (for example accelerations of the Newmark family, ``"a"``, and
+    the compensation ``"q_lo"`` [n_dofs] of the schemes that carry one: the configuration is q + q_lo,
+    q the rounded positions every other use reads)."""
 
     t: float
     q: np.ndarray
@@ -198,7 +200,9 @@ class Integrator(ABC):
             runner = runners[key] = ChunkRunner(assembly, m, scheme, newton, 0.0, dt, 1.0, 2**62, 1, 1)
         q, v = state.q.copy(), state.v.copy()
         a = np.array(state.extra["a"], dtype=float) if "a" in state.extra else np.zeros_like(q)
-        done, status, its = runner.run(q, v, a, state.t, 1, 1, np.zeros(4), np.zeros(4, dtype=np.int64), h=dt)
+        lo = np.array(state.extra["q_lo"], dtype=float) if "q_lo" in state.extra else None
+        zero_sums, zero_counts = np.zeros(4), np.zeros(4, dtype=np.int64)
+        done, status, its = runner.run(q, v, a, state.t, 1, 1, zero_sums, zero_counts, h=dt, q_lo=lo)
         nh = int(runner.nhist[0])
         info = NewtonInfo(
             iterations=int(runner.its[0]) if done else its,
@@ -218,6 +222,8 @@ class Integrator(ABC):
             work_reactions=float(s.acc[1]),
         )
         extra = {**state.extra, "a": a} if "a" in state.extra else dict(state.extra)
+        if lo is not None:
+            extra["q_lo"] = lo
         return State(state.t + dt, q, v, extra), step_info
 
     @abstractmethod
@@ -233,11 +239,20 @@ class Integrator(ABC):
 
 class TwoPointScheme(Integrator):
     """Schemes on (q_n, q_{n+1}) with the kinematics ``Δq = Δt (v_m + β Δv)`` and the balance
-    ``M Δv/Δt + f(q_n, q_{n+1}) = f_ext``. Unknown: q_{n+1} on the free dofs; with
-    ``Δv = (Δq/Δt − v_n)/(½ + β)`` the Newton tangent is ``M/((½ + β)Δt²) + ∂f/∂q_{n+1}``.
+    ``M Δv/Δt + f(q_n, q_{n+1}) = f_ext``. Unknown of this vectorised reference step: q_{n+1} on the free
+    dofs; with ``Δv = (Δq/Δt − v_n)/(½ + β)`` the Newton tangent is ``M/((½ + β)Δt²) + ∂f/∂q_{n+1}``.
+    The compiled kernels (:mod:`reissner.integrators.midpoint`) solve for the increment Δq instead and
+    carry the compensation ``State.extra["q_lo"]`` (:meth:`init`), so that a motion far below ε|q|
+    is resolved; the vectorised step keeps q_{n+1} (and sets q_lo to zero).
     Subclasses provide the internal force, its element tangent and the load of the step."""
 
     kinematic_beta: float = 0.0
+
+    def init(self, assembly: Assembly, state: State) -> State:
+        """The state with the compensation ``extra["q_lo"]`` [n_dofs] (zeros if not given)."""
+        if "q_lo" in state.extra:
+            return state
+        return State(state.t, state.q, state.v, {**state.extra, "q_lo": np.zeros_like(state.q)})
 
     @abstractmethod
     def internal(self, assembly: Assembly, qn: np.ndarray, q: np.ndarray, tangent: bool):
@@ -357,4 +372,5 @@ class TwoPointScheme(Integrator):
             reactions=reactions,
             work_reactions=float(reactions @ (q - qn)),
         )
-        return State(state.t + dt, q, vn + dv), step_info
+        extra = {**state.extra, "q_lo": np.zeros_like(q)} if "q_lo" in state.extra else dict(state.extra)
+        return State(state.t + dt, q, vn + dv, extra), step_info

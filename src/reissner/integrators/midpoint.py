@@ -5,19 +5,21 @@ from __future__ import annotations
 from numba import njit
 
 from reissner.assembly.compiled import (
-    add_beams,
+    add_beams_u,
     add_follower,
-    add_springs,
+    add_springs_u,
     begin_matrix,
     gather_free,
-    internal_force,
+    internal_force_u,
     residual_norms,
     round_off_floor,
-    strain_dissipation,
+    strain_dissipation_u,
 )
 from reissner.integrators.base import Parameter, TwoPointScheme, check_parameter
 from reissner.solvers.compiled_newton import (
     AUX,
+    AUX2,
+    AUX3,
     DSTRAIN,
     DV,
     FINT,
@@ -26,37 +28,42 @@ from reissner.solvers.compiled_newton import (
     FOL,
     FULL,
     INERTIA,
-    Q2,
     STRESS,
     STRESS2,
     STRESS_N,
     Q,
 )
-from reissner.solvers.driver import A1, Q1, QN, REACT, V1, VN, drive
+from reissner.solvers.driver import A1, Q1, QLO, QLO1, QN, REACT, V1, VN, drive, two_sum
 
 __all__ = ["EnergyConserving", "EnergyDecaying", "Midpoint", "Trapezoidal"]
 
 
 # ------------------------------------------------------------------------------------ compiled kernels
-# The step of TwoPointScheme on the compiled model (reissner.solvers.driver): unknown q_{n+1} on the free
-# dofs, Δv = (Δq/Δt − v_n)/(½ + β), R = M Δv/Δt + f(q_n, q_{n+1}) − f_ext. par = (α, β). f_ext (FOL) is the
-# dead load AUX plus the follower loads at TwoPointScheme.follower_points.
+# The step of TwoPointScheme on the compiled model (reissner.solvers.driver): unknown the increment Δq on
+# the free dofs (so that Newton resolves the step's motion to ε|Δq|, not to ε|q|), Δv = (Δq/Δt − v_n)/(½ + β),
+# R = M Δv/Δt + f(q_n, q_n + Δq) − f_ext. The configuration is q_n + q_lo (row QLO, the rounding error of
+# each q_{n+1} = q_n + Δq, by TwoSum); the forces come from the displacements U = (q_n − q0) + q_lo and Δq
+# (assembly.compiled.add_beams_u), whose strains keep their relative precision at any load size.
+# par = (α, β). f_ext (FOL) is the dead load AUX plus the follower loads at TwoPointScheme.follower_points.
+U, DQ = AUX2, AUX3  # rows of w.v: u_n, Δq
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def predict_two_point(m, w, s, c):  # pragma: no cover
-    """Constant-velocity predictor q_n + Δt v_n (constrained dofs at their end values); AUX the balance
-    load (the load at t_{n+½}, or the mean of the loads at t_n and t_{n+1}); the floor."""
+    """Constant-velocity predictor Δq = Δt v_n (constrained dofs: Δq to their end values); U = u_n; AUX the
+    balance load (the load at t_{n+½}, or the mean of the loads at t_n and t_{n+1}); the floor."""
     dt, beta = c[0], s.par[1]
-    qn, vn = s.state[QN], s.state[VN]
-    q, load = w.v[Q], w.v[AUX]
+    qn, vn, qlo = s.state[QN], s.state[VN], s.state[QLO]
+    u, dq, load = w.v[U], w.v[DQ], w.v[AUX]
     for g in range(qn.shape[0]):
-        q[g] = qn[g] + dt * vn[g]
+        u[g] = (qn[g] - m.q0[g]) + qlo[g]
+        dq[g] = dt * vn[g]
     for j in range(m.constrained.shape[0]):
-        q[m.constrained[j]] = s.cvals[1, j]
+        g = m.constrained[j]
+        dq[g] = (s.cvals[1, j] - qn[g]) - qlo[g]
     for i in range(m.free.shape[0]):
         g = m.free[i]
-        w.x[m.band_of[g]] = q[g]
+        w.x[m.band_of[g]] = dq[g]
     if s.loads.shape[0] == 1:
         for g in range(qn.shape[0]):
             load[g] = s.loads[0, g]
@@ -68,16 +75,18 @@ def predict_two_point(m, w, s, c):  # pragma: no cover
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _inertia_begin(m, w, s, c, need):  # pragma: no cover
-    """Q from the unknowns, DV = Δv, FINT = 0, INERTIA = point masses · Δv, the band zeroed (if need);
-    returns (1/Δt, mass coefficient 1/((½ + β)Δt²))."""
+    """DQ from the unknowns, Q = q_n + Δq (rounded: the follower loads' configuration), DV = Δv, FINT = 0,
+    INERTIA = point masses · Δv, the band zeroed (if need); returns (1/Δt, mass coefficient
+    1/((½ + β)Δt²))."""
     dt, beta = c[0], s.par[1]
     qn, vn = s.state[QN], s.state[VN]
-    q, dv, fint, inertia = w.v[Q], w.v[DV], w.v[FINT], w.v[INERTIA]
-    gather_free(m, w.x, q)
+    q, dq, dv, fint, inertia = w.v[Q], w.v[DQ], w.v[DV], w.v[FINT], w.v[INERTIA]
+    gather_free(m, w.x, dq)
     inv_dt = 1.0 / dt
     cb = 1.0 / (0.5 + beta)
     for g in range(qn.shape[0]):
-        dv[g] = ((q[g] - qn[g]) * inv_dt - vn[g]) * cb
+        q[g] = qn[g] + dq[g]
+        dv[g] = (dq[g] * inv_dt - vn[g]) * cb
         fint[g] = 0.0
         inertia[g] = m.pmass[g] * dv[g]
     mc = 1.0 / ((0.5 + beta) * dt * dt)
@@ -108,30 +117,30 @@ def _close(m, w, s, inv_dt, f, need):  # pragma: no cover
 
 @njit(cache=True, error_model="numpy", inline="always")
 def evaluate_algorithmic(m, w, s, c, need):  # pragma: no cover
-    """EC/ED: the algorithmic force f_alg(q_n, q_{n+1}; α), tangent ∂f_alg/∂q_{n+1}."""
+    """EC/ED: the algorithmic force f_alg(q_n, q_n + Δq; α), tangent ∂f_alg/∂Δq."""
     alpha = s.par[0]
-    qn, q, fint = s.state[QN], w.v[Q], w.v[FINT]
+    u, dq, fint = w.v[U], w.v[DQ], w.v[FINT]
     inv_dt, mc = _inertia_begin(m, w, s, c, need)
-    on = need or not need  # a runtime True: a literal would compile add_beams once more
-    add_beams(
-        m, w, qn, q, alpha, 0.0, 1.0, mc, w.v[DV], fint, w.v[INERTIA], w.el[STRESS], w.el[DSTRAIN], need, on
-    )
-    add_springs(m, w.ab, qn, q, 0.5 + alpha, 0.5 - alpha, 0.5 + alpha, fint, need)
+    on = need or not need  # a runtime True: a literal would compile add_beams_u once more
+    add_beams_u(
+        m, w, u, dq, 0.0, 1.0, alpha, 0.0, 1.0, mc, w.v[DV], fint, w.v[INERTIA], w.el[STRESS],
+        w.el[DSTRAIN], need, on,
+    )  # fmt: skip
+    add_springs_u(m, w.ab, s.state[QN], s.state[QLO], dq, 0.5 + alpha, 0.5 + alpha, fint, need)
     return _close(m, w, s, inv_dt, fint, need)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def evaluate_midpoint(m, w, s, c, need):  # pragma: no cover
-    """Plain mid-point: f_int(q_m), tangent ½ K(q_m)."""
-    qn, q, qm, fint = s.state[QN], w.v[Q], w.v[Q2], w.v[FINT]
+    """Plain mid-point: f_int(q_m), q_m = q_n + ½Δq, tangent ½ K(q_m)."""
+    u, dq, fint = w.v[U], w.v[DQ], w.v[FINT]
     inv_dt, mc = _inertia_begin(m, w, s, c, need)
-    for g in range(qn.shape[0]):
-        qm[g] = 0.5 * (qn[g] + q[g])
     on = need or not need
-    add_beams(
-        m, w, qm, qm, 0.0, 1.0, 0.5, mc, w.v[DV], fint, w.v[INERTIA], w.el[STRESS], w.el[DSTRAIN], need, on
-    )
-    add_springs(m, w.ab, qm, qm, 0.5, 0.5, 0.5, fint, need)
+    add_beams_u(
+        m, w, u, dq, 0.5, 0.0, 0.0, 1.0, 0.5, mc, w.v[DV], fint, w.v[INERTIA], w.el[STRESS], w.el[DSTRAIN],
+        need, on,
+    )  # fmt: skip
+    add_springs_u(m, w.ab, s.state[QN], s.state[QLO], dq, 0.5, 0.5, fint, need)
     return _close(m, w, s, inv_dt, fint, need)
 
 
@@ -139,54 +148,60 @@ def evaluate_midpoint(m, w, s, c, need):  # pragma: no cover
 def predict_trapezoidal(m, w, s, c):  # pragma: no cover
     """:func:`predict_two_point` and f_int(q_n) into FN."""
     predict_two_point(m, w, s, c)
-    internal_force(m, w, s.state[QN], w.v[FN], w.el[STRESS_N])
+    internal_force_u(m, w, s.state[QN], s.state[QLO], w.v[U], w.v[FN], w.el[STRESS_N])
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def evaluate_trapezoidal(m, w, s, c, need):  # pragma: no cover
     """Trapezoidal: ½(f_int(q_n) + f_int(q_{n+1})), tangent ½ K(q_{n+1})."""
-    q, fint, fn, fm = w.v[Q], w.v[FINT], w.v[FN], w.v[FINT2]
+    u, dq, fint, fn, fm = w.v[U], w.v[DQ], w.v[FINT], w.v[FN], w.v[FINT2]
     inv_dt, mc = _inertia_begin(m, w, s, c, need)
     on = need or not need
-    add_beams(
-        m, w, q, q, 0.0, 1.0, 0.5, mc, w.v[DV], fint, w.v[INERTIA], w.el[STRESS], w.el[DSTRAIN], need, on
-    )
-    add_springs(m, w.ab, q, q, 0.5, 0.5, 0.5, fint, need)
-    for g in range(q.shape[0]):
+    add_beams_u(
+        m, w, u, dq, 1.0, 0.0, 0.0, 1.0, 0.5, mc, w.v[DV], fint, w.v[INERTIA], w.el[STRESS], w.el[DSTRAIN],
+        need, on,
+    )  # fmt: skip
+    add_springs_u(m, w.ab, s.state[QN], s.state[QLO], dq, 1.0, 0.5, fint, need)
+    for g in range(u.shape[0]):
         fm[g] = 0.5 * (fn[g] + fint[g])
     return _close(m, w, s, inv_dt, fm, need)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def finish_two_point(m, w, s, c):  # pragma: no cover
-    """q_{n+1}, v_{n+1} = v_n + Δv, the reactions (the residual on the constrained dofs), the work of the
-    applied load (FOL: dead and follower), D_α = α Σ L ΔSᵀCΔS (+ springs), D_β = β Δvᵀ M Δv."""
+    """q_{n+1} + q_lo,{n+1} = q_n + q_lo,n + Δq (TwoSum: the rounding error of q_{n+1} is the new q_lo;
+    constrained dofs exactly at their values), v_{n+1} = v_n + Δv, the reactions (the residual on the
+    constrained dofs), the work of the applied load (FOL: dead and follower) on Δq,
+    D_α = α Σ L ΔSᵀCΔS (+ springs), D_β = β Δvᵀ M Δv."""
     alpha, beta = s.par[0], s.par[1]
     st = s.state
     qn, vn, q1, v1, a1, react = st[QN], st[VN], st[Q1], st[V1], st[A1], st[REACT]
-    q, dv, inertia, full, load = w.v[Q], w.v[DV], w.v[INERTIA], w.v[FULL], w.v[FOL]
+    qlo, qlo1 = st[QLO], st[QLO1]
+    dq, dv, inertia, full, load = w.v[DQ], w.v[DV], w.v[INERTIA], w.v[FULL], w.v[FOL]
     work = 0.0
     work_r = 0.0
     d_beta = 0.0
     for g in range(qn.shape[0]):
-        dq = q[g] - qn[g]
-        q1[g] = q[g]
+        d = dq[g]
+        q1[g], qlo1[g] = two_sum(qn[g], d + qlo[g])
         v1[g] = vn[g] + dv[g]
         a1[g] = 0.0
         react[g] = 0.0
-        work += load[g] * dq
+        work += load[g] * d
         d_beta += dv[g] * inertia[g]
     for j in range(m.constrained.shape[0]):
         g = m.constrained[j]
+        q1[g] = s.cvals[1, j]
+        qlo1[g] = 0.0
         react[g] = full[g]
-        work_r += full[g] * (q[g] - qn[g])
+        work_r += full[g] * dq[g]
     stress, out = w.el[STRESS], w.el[STRESS2]
     for e in range(stress.shape[0]):
         for k in range(3):
             out[e, k] = stress[e, k]
     s.acc[0] = work
     s.acc[1] = work_r
-    s.acc[2] = alpha * strain_dissipation(m, qn, q, w.el[DSTRAIN]) if alpha != 0.0 else 0.0
+    s.acc[2] = alpha * strain_dissipation_u(m, dq, w.el[DSTRAIN]) if alpha != 0.0 else 0.0
     s.acc[3] = beta * d_beta if beta != 0.0 else 0.0
 
 

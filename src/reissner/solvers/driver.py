@@ -35,24 +35,26 @@ from reissner.model.timefunctions import Constant, Hat, PiecewiseLinear, Ramp, R
 from reissner.solvers.compiled_newton import OK_INCREMENT, OK_RESIDUAL, make_work, newton
 from reissner.solvers.newton import NewtonOptions
 
-__all__ = ["StepData", "drive", "ChunkRunner", "CompiledScheme", "RECORD_SCALARS"]
+__all__ = ["StepData", "drive", "ChunkRunner", "CompiledScheme", "RECORD_SCALARS", "two_sum"]
 
 #: Columns of the per-record scalar output.
 RECORD_SCALARS = ("T", "V", "Vg", "px", "py", "H", "work", "work_reactions", "d_alpha", "d_beta")
 
 
 #: Rows of ``StepData.state``.
-QN, VN, AN, Q1, V1, A1, REACT = range(7)
+QN, VN, AN, Q1, V1, A1, REACT, QLO, QLO1 = range(9)
 
 
 class StepData(NamedTuple):
     """One step's input and output (nd dofs, nc constrained, nf load times of the scheme).
 
-    state [7, nd]: rows :data:`QN`, :data:`VN`, :data:`AN` the state at t_n (AN: the accelerations of
+    state [9, nd]: rows :data:`QN`, :data:`VN`, :data:`AN` the state at t_n (AN: the accelerations of
     schemes that carry them, else unused), :data:`Q1`, :data:`V1`, :data:`A1` the new state, :data:`REACT`
-    the constraint forces (zero on free dofs) (N, N m); loads [nf, nd] the external force (gravity
-    included) at the scheme's load times (N, N m); fol [nf, nfol] the follower loads' time-function
-    factors at those times (:func:`~reissner.assembly.compiled.add_follower`); cvals [2, nc] the
+    the constraint forces (zero on free dofs) (N, N m), :data:`QLO`, :data:`QLO1` the compensation of q_n
+    and q_{n+1} (the rounding error of q = q_n + Δq, so that q + q_lo holds the configuration to ε|Δq|
+    per step; zeros for the schemes that do not carry one) (m, rad); loads [nf, nd] the external
+    force (gravity included) at the scheme's load times (N, N m); fol [nf, nfol] the follower loads'
+    time-function factors at those times (:func:`~reissner.assembly.compiled.add_follower`); cvals [2, nc] the
     constrained dofs' values at t_n + Δt/2 and t_n + Δt; par the scheme's parameters; acc [4] the step's
     work, reaction work, D_α, D_β (J); rows [k, nd] int64 the row of each free dof's unknown(s) in x (−1
     constrained): row 0 the band row of the assembly's system, further rows those of a scheme with more
@@ -68,6 +70,15 @@ class StepData(NamedTuple):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def two_sum(a, b):  # pragma: no cover
+    """(s, e) with s = fl(a + b) and a + b = s + e exactly (Knuth's TwoSum, no branch; needs IEEE
+    round-to-nearest arithmetic without reassociation, as numba compiles it without fastmath)."""
+    s = a + b
+    bb = s - a
+    return s, (a - (s - bb)) + (b - bb)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def drive(
     predict, evaluate, finish, m, w, s, c, hs, factors, cvtab, ipar, sums, counts, per_step, rec
 ):  # pragma: no cover
@@ -80,14 +91,15 @@ def drive(
     step (prescribed motion), 0 if s.cvals holds the constant values); sums [4] (work, reaction work,
     D_α, D_β) and counts [4] (steps, total, max, last Newton iterations) running, in place; per_step =
     (its [K], counts [K, 4], sums [K, 4], (number of residual norms in w.hist, Newton status) of the
-    latest step [2]); rec = (q, v, a, reactions [R, nd], resultants
-    [R, ne, 3], scalars [R, 10]) per saved step. Returns (steps done, status of the step that stopped the
-    chunk or −1, its Newton iterations)."""
+    latest step [2]); rec = (q, v, a, reactions [R, nd], resultants [R, ne, 3], scalars [R, 10],
+    q_lo [R, nd]) per saved step. Returns (steps done, status of the step that stopped the chunk or −1,
+    its Newton iterations)."""
     step0, save_every, n_steps, varying = ipar[0], ipar[1], ipar[2], ipar[3]
     its_out, cnt_out, sums_out, nhist = per_step
-    rec_q, rec_v, rec_a, rec_r, rec_res, rec_sc = rec
+    rec_q, rec_v, rec_a, rec_r, rec_res, rec_sc, rec_lo = rec
     st = s.state
     qn, vn, an, q1, v1, a1, react = st[QN], st[VN], st[AN], st[Q1], st[V1], st[A1], st[REACT]
+    qlo, qlo1 = st[QLO], st[QLO1]
     nd = qn.shape[0]
     nl = m.table.shape[0]
     nfr = s.loads.shape[0]
@@ -115,8 +127,8 @@ def drive(
             return k, status, its
         finish(m, w, s, c)
         wg = 0.0
-        for g in range(nd):
-            wg += m.grav[g] * (q1[g] - qn[g])
+        for g in range(nd):  # Δq from the compensated configurations (qlo zero for the other schemes)
+            wg += m.grav[g] * ((q1[g] - qn[g]) + (qlo1[g] - qlo[g]))
         sums[0] += s.acc[0] - wg  # gravity's work is the change of its potential, part of the energy
         sums[1] += s.acc[1]
         sums[2] += s.acc[2]
@@ -125,6 +137,7 @@ def drive(
             qn[g] = q1[g]
             vn[g] = v1[g]
             an[g] = a1[g]
+            qlo[g] = qlo1[g]
         counts[0] += 1
         counts[1] += its
         counts[2] = max(counts[2], its)
@@ -140,8 +153,9 @@ def drive(
                 rec_v[nrec, g] = vn[g]
                 rec_a[nrec, g] = an[g]
                 rec_r[nrec, g] = react[g]
+                rec_lo[nrec, g] = qlo[g]
             sc = rec_sc[nrec]
-            measures(m, qn, vn, rec_res[nrec], sc)
+            measures(m, qn, qlo, vn, rec_res[nrec], sc)
             for i in range(4):
                 sc[6 + i] = sums[i]
             nrec += 1
@@ -211,7 +225,7 @@ class ChunkRunner:
         nc = m.constrained.size
         z = np.zeros
         self.data = StepData(
-            state=z((7, nd)),
+            state=z((9, nd)),
             loads=z((nfr, nd)),
             fol=z((nfr, m.ftf.shape[0])),
             cvals=z((2, nc)),
@@ -239,11 +253,14 @@ class ChunkRunner:
         self.sums_out = z((k, 4))
         self.nhist = z(2, dtype=np.int64)
         self.rec_q, self.rec_v, self.rec_a, self.rec_r = z((r, nd)), z((r, nd)), z((r, nd)), z((r, nd))
+        self.rec_lo = z((r, nd))
         self.rec_res = z((r, ne, 3))
         self.rec_sc = z((r, len(RECORD_SCALARS)))
 
-    def run(self, q, v, a, t, first, count, sums, counts, h=None):
-        """Steps first … first + count − 1 (count ≤ capacity) from (q, v, a) at time t (s); q, v, a, sums
+    def run(self, q, v, a, t, first, count, sums, counts, h=None, q_lo=None):
+        """Steps first … first + count − 1 (count ≤ capacity) from (q, v, a) at time t (s) (and the
+        compensation q_lo of q, :class:`StepData`, for the schemes that carry it; None: zeros); q, v, a,
+        q_lo, sums
         [4] (work, reaction work, D_α, D_β) and counts [4] (steps, total, max, last Newton iterations) are
         updated in place; t (s) is the state's time, the grid's node first − 1 unless ``h`` gives the length
         of a single step from t. Returns (steps done, status
@@ -272,6 +289,7 @@ class ChunkRunner:
                 cvtab[k, 1] = asm.constrained_values(float(times[k + 1]))
         s = self.data
         s.state[QN], s.state[VN], s.state[AN] = q, v, a
+        s.state[QLO] = 0.0 if q_lo is None else q_lo
         self.ipar[0] = first
         done, status, its = self.scheme.entry(
             self.m,
@@ -285,7 +303,9 @@ class ChunkRunner:
             sums,
             counts,
             (self.its, self.cnt, self.sums_out, self.nhist),
-            (self.rec_q, self.rec_v, self.rec_a, self.rec_r, self.rec_res, self.rec_sc),
+            (self.rec_q, self.rec_v, self.rec_a, self.rec_r, self.rec_res, self.rec_sc, self.rec_lo),
         )
         q[:], v[:], a[:] = s.state[QN], s.state[VN], s.state[AN]
+        if q_lo is not None:
+            q_lo[:] = s.state[QLO]
         return int(done), int(status), int(its)
