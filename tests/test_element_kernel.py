@@ -4,10 +4,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from numba import njit
 
 import reissner
 from reissner.assembly import Assembly
 from reissner.elements.linear import algorithmic_force, strain_energy
+from reissner.elements.linear_numba import compensated_properties, element_kernel, element_kernel_u
 from reissner.integrators import State
 from reissner.model.library import flying_beam
 
@@ -186,3 +188,38 @@ def test_compiled_kernel_agrees_with_numpy_reference(rng, alpha, s):
 def test_kernel_choice_is_validated():
     with pytest.raises(ValueError, match="kernel must be 'numba' or 'numpy', got 'fortran'"):
         Assembly(flying_beam(2), kernel="fortran")
+
+
+@njit
+def _kernel_pair(props, qa, qb, ua, du, alpha, s):
+    ne = qa.shape[0]
+    f, K = np.zeros((2, ne, 6)), np.zeros((2, ne, 6, 6))
+    st, ds = np.zeros((2, ne, 3)), np.zeros((2, ne, 3))
+    for e in range(ne):
+        element_kernel(props, e, qa, qb, e, alpha, s, True, f[0], K[0], st[0], ds[0], e)
+        element_kernel_u(props, e, ua, du, e, alpha, s, True, f[1], K[1], st[1], ds[1], e)
+    return f, K, st, ds
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), alpha=st.floats(0.0, 0.3), s=st.sampled_from([0.0, 1.0]))
+def test_the_kernel_on_displacements_is_the_kernel_on_positions(seed, alpha, s):
+    """element_kernel_u (displacements from the reference and increments) gives element_kernel's force,
+    tangent, resultants and strain increments to round-off, and exactly zero force in the reference."""
+    rng = np.random.default_rng(seed)
+    model = random_model(rng)
+    asm = Assembly(model)
+    q0 = asm.q0
+    props = compensated_properties(asm._props, asm.elements.dofs, q0)
+    d = asm.elements.dofs
+    qa = random_configuration(rng, model)
+    qb = qa + rng.normal(0, 0.05, qa.size)
+    f, K, stress, dstrain = _kernel_pair(props, qa[d], qb[d], (qa - q0)[d], (qb - qa)[d], alpha, s)
+    scale = np.abs(f[0]).max()
+    assert np.abs(f[1] - f[0]).max() <= 1e-10 * scale
+    assert np.abs(K[1] - K[0]).max() <= 1e-10 * np.abs(K[0]).max()
+    assert np.abs(stress[1] - stress[0]).max() <= 1e-10 * np.abs(stress[0]).max()
+    assert np.abs(dstrain[1] - dstrain[0]).max() <= 1e-9 * np.abs(dstrain[0]).max() + 1e-15
+    z = np.zeros_like(q0[d])
+    f0, *_ = _kernel_pair(props, q0[d], q0[d], z, z, alpha, s)
+    assert np.all(f0[1] == 0.0)  # the absolute form leaves the round-off of Γ₀ (f0[0] ≈ EA ε)

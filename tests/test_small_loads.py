@@ -1,10 +1,10 @@
 """A load below the residual's round-off floor still moves the structure: the floor stops Newton only after
 a correction (the linear solve resolves what the residual test would take for round-off).
 
-The mid-point family's compiled steps solve for the increment Δq and carry the compensation q_lo of the
-positions (TwoSum), their strains formed from the displacements: a motion far below ε|x| is resolved
-(docs/robustness.md, "Small loads"). The schemes whose unknown is still q_{n+1} (the Newmark family,
-energy-decaying-2) resolve the step's motion to ε|x| only."""
+The compiled steps of the mid-point and Newmark families solve for the increment Δq and carry the
+compensation q_lo of the positions (TwoSum), their strains formed from the displacements: a motion far
+below ε|x| is resolved (docs/robustness.md, "Small loads"); so does energy-momentum, whose unknown is the
+increment. energy-decaying-2, whose unknown is still q_{n+1}, resolves the step's motion to ε|x| only."""
 
 from fractions import Fraction
 
@@ -27,6 +27,7 @@ STEEL = reissner.Section(
 PULSE = 5e-3  # s
 EPS = np.finfo(float).eps
 MIDPOINT_FAMILY = ["energy-conserving", "energy-decaying", "gams-viscous", "midpoint", "trapezoidal"]
+COMPENSATED = MIDPOINT_FAMILY + ["newmark", "hht", "generalized-alpha"]
 
 
 def pushed_bar(force: float, n: int = 1000) -> reissner.Model:
@@ -47,7 +48,7 @@ def impulse_error(scheme: str, force: float, n: int) -> tuple[float, float]:
 
 
 @pytest.mark.parametrize("force", [1e-4, 1e-8])
-@pytest.mark.parametrize("scheme", MIDPOINT_FAMILY + ["energy-momentum"])
+@pytest.mark.parametrize("scheme", COMPENSATED + ["energy-momentum"])
 def test_the_bar_gets_its_impulse_to_1e_9(scheme, force):
     # Before the increment unknown and the compensated configuration: 8e-6 at 1e-4 N, and at 1e-8 N the
     # bar did not move at all (P = 0): q stores a step's motion to ε|x| only, the strains to ε|x|/L.
@@ -56,14 +57,13 @@ def test_the_bar_gets_its_impulse_to_1e_9(scheme, force):
     assert err <= 1e-9
 
 
-@pytest.mark.parametrize("scheme, tol", [("newmark", 1e-4), ("energy-decaying-2", 1e-4)])
-def test_the_schemes_on_q_n_plus_1_resolve_a_tenth_of_a_millinewton(scheme, tol):
+def test_the_scheme_on_q_n_plus_1_resolves_a_tenth_of_a_millinewton():
     # The old floor (8ε max(EA, GA, EI/L²)/L (|x| + ℓ) ≈ 0.6 N here) took this load for round-off: 0 Newton
-    # iterations per step and P = 0. These schemes' unknown is q_{n+1}: the impulse is limited by the
+    # iterations per step and P = 0. energy-decaying-2's unknown is q_{n+1}: the impulse is limited by the
     # resolution of q (ε|x| per step).
-    err, its = impulse_error(scheme, 1e-4, 1000)
+    err, its = impulse_error("energy-decaying-2", 1e-4, 1000)
     assert its >= 1.0
-    assert err <= tol
+    assert err <= 1e-4
 
 
 @pytest.mark.slow
@@ -82,6 +82,10 @@ def pushed_by_hand(scheme: str, force: float, n: int) -> tuple[float, float]:
     state = integrator.init(asm, State(0.0, q0.copy(), v0))
     dt = 1e-5
     for k in range(600):
+        if (
+            k == 500
+        ):  # the pulse ends on this node: the Newmark family's accelerations jump (as simulate does)
+            state = integrator.at_jump(asm, state)
         state, _ = integrator.step(asm, state, dt, NewtonOptions())
         state = State((k + 1) * dt, state.q, state.v, state.extra)
     px = float((asm.mass @ state.v)[asm.node_dofs[:, 0]].sum())
@@ -89,7 +93,7 @@ def pushed_by_hand(scheme: str, force: float, n: int) -> tuple[float, float]:
     return px, float((state.q[tip] - q0[tip]) + state.extra["q_lo"][tip])
 
 
-@pytest.mark.parametrize("scheme", MIDPOINT_FAMILY)
+@pytest.mark.parametrize("scheme", COMPENSATED)
 def test_momentum_and_displacement_scale_with_the_load(scheme):
     # 1e-17 N … 10 N: the axial push is linear (Γ₁ = u′ exactly without rotation), so P and u scale
     # with F; the smallest moves the tip by ~1e-22 m, 1e-6 ε of its position.
@@ -108,7 +112,7 @@ def test_momentum_and_displacement_scale_with_the_load(scheme):
     k=st.integers(1, 3000),
 )
 def test_twosum_keeps_the_sum_of_many_increments_exact(x0, d, k):
-    # The compensated update of the mid-point family's finish: (q, q_lo) ← TwoSum(q, Δq + q_lo).
+    # The compensated update of the mid-point and Newmark families' finish: (q, q_lo) ← TwoSum(q, Δq + q_lo).
     hi, lo = x0, 0.0
     for _ in range(k):
         hi, lo = two_sum(hi, d + lo)

@@ -17,7 +17,9 @@ Follower loads enter as the dead loads do, at the end points and in the same wei
 (1 − α_f) F(t_{n+1}, q_{n+1}) + α_f F(t_n, q_n) in the balance, ½(F(t_n, q_n) + F(t_{n+1}, q_{n+1}))·Δq in
 the work (:meth:`NewmarkFamily.residual`).
 
-The accelerations a_n [n_dofs] (m/s², rad/s²) are part of the state: ``State.extra["a"]``.
+The accelerations a_n [n_dofs] (m/s², rad/s²) are part of the state: ``State.extra["a"]``; so is the
+compensation ``State.extra["q_lo"]`` of q of the compiled steps, which solve for the increment Δq (as the
+mid-point family's, :mod:`reissner.integrators.midpoint`).
 :meth:`NewmarkFamily.init` computes a_0 from ``M a_0 = f_ext(t_0) − f_int(q_0)`` on the free dofs (zero
 on fixed dofs, the prescribed history's second derivative on prescribed ones), so the mass must be
 nonsingular on the free dofs (every free rotation needs rotary inertia). Constrained dofs take their
@@ -40,12 +42,12 @@ from numba import njit
 
 from reissner.assembly.assembler import Assembly
 from reissner.assembly.compiled import (
-    add_beams,
+    add_beams_u,
     add_follower,
-    add_springs,
+    add_springs_u,
     begin_matrix,
     gather_free,
-    internal_force,
+    internal_force_u,
     mass_times,
     residual_norms,
     round_off_floor,
@@ -55,6 +57,8 @@ from reissner.solvers.compiled_newton import (
     AUX,
     AUX2,
     AUX3,
+    AUX4,
+    AUX5,
     DSTRAIN,
     DV,
     FINT,
@@ -70,18 +74,23 @@ from reissner.solvers.compiled_newton import (
     Q,
 )
 from reissner.solvers.continuation import continuation_solve
-from reissner.solvers.driver import A1, AN, Q1, QN, REACT, V1, VN, drive
+from reissner.solvers.driver import A1, AN, Q1, QLO, QLO1, QN, REACT, V1, VN, drive, two_sum
 from reissner.solvers.newton import NewtonFailure, NewtonInfo, NewtonOptions, newton_solve
 
 __all__ = ["NewmarkFamily", "Newmark", "HHT", "GeneralizedAlpha"]
 
 
 # ------------------------------------------------------------------------------------ compiled kernels
-# The step of NewmarkFamily on the compiled model (reissner.solvers.driver). par = (β, γ, α_m, α_f); loads
-# at t_n and t_{n+1}. Work vectors: AUX the base q_n + Δt v_n + (½ − β)Δt² a_n, FN f_int(q_n), INERTIA2
+# The step of NewmarkFamily on the compiled model (reissner.solvers.driver). Unknown the increment Δq on the
+# free dofs (row DQ), the configuration q_n + q_lo compensated as in the mid-point family
+# (reissner.integrators.midpoint), the forces from the displacements U = (q_n − q0) + q_lo and Δq.
+# par = (β, γ, α_m, α_f); loads
+# at t_n and t_{n+1}. Work vectors: AUX the base Δt v_n + (½ − β)Δt² a_n (of Δq), FN f_int(q_n), INERTIA2
 # M a_n, FULL2 the weighted load (1 − α_f) f_ext(t_{n+1}) + α_f f_ext(t_n), DV a_{n+1}, INERTIA M a_{n+1},
 # FINT f_int(q_{n+1}); AUX2 the follower loads F(t_n, q_n), AUX3 F(t_{n+1}, q_{n+1}), FOL the applied load
-# FULL2 + (1 − α_f) AUX3 (FULL2 holds α_f AUX2); c[6] the force scale of the step-n terms.
+# FULL2 + (1 − α_f) AUX3 (FULL2 holds α_f AUX2), Q q_n + Δq rounded (the follower loads' configuration);
+# c[6] the force scale of the step-n terms.
+U, DQ = AUX4, AUX5
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -89,23 +98,25 @@ def predict_newmark(m, w, s, c):  # pragma: no cover
     """Constant-acceleration predictor, the step-n terms and the floor."""
     dt = c[0]
     b, am, af = s.par[0], s.par[2], s.par[3]
-    qn, vn, an = s.state[QN], s.state[VN], s.state[AN]
-    q, base, fext, fn, man = w.v[Q], w.v[AUX], w.v[FULL2], w.v[FN], w.v[INERTIA2]
+    qn, vn, an, qlo = s.state[QN], s.state[VN], s.state[AN], s.state[QLO]
+    u, dq, base, fext, fn, man = w.v[U], w.v[DQ], w.v[AUX], w.v[FULL2], w.v[FN], w.v[INERTIA2]
     fol_n = w.v[AUX2]
     for g in range(qn.shape[0]):
-        q[g] = qn[g] + dt * vn[g] + 0.5 * dt * dt * an[g]
-        base[g] = qn[g] + dt * vn[g] + (0.5 - b) * dt * dt * an[g]
+        u[g] = (qn[g] - m.q0[g]) + qlo[g]
+        dq[g] = dt * vn[g] + 0.5 * dt * dt * an[g]
+        base[g] = dt * vn[g] + (0.5 - b) * dt * dt * an[g]
         fol_n[g] = 0.0
     no = qn.shape[0] < 0  # a runtime False (no tangent of the step-n follower loads)
     add_follower(m, w.ab, 0, m.band_of, m.band_of, qn, qn, 0.0, False, 1.0, 0.0, s.fol[0], fol_n, no)
     for g in range(qn.shape[0]):
         fext[g] = (1.0 - af) * s.loads[1, g] + af * (s.loads[0, g] + fol_n[g])
     for j in range(m.constrained.shape[0]):
-        q[m.constrained[j]] = s.cvals[1, j]
+        g = m.constrained[j]
+        dq[g] = (s.cvals[1, j] - qn[g]) - qlo[g]
     for i in range(m.free.shape[0]):
         g = m.free[i]
-        w.x[m.band_of[g]] = q[g]
-    internal_force(m, w, qn, fn, w.el[STRESS_N])
+        w.x[m.band_of[g]] = dq[g]
+    internal_force_u(m, w, qn, qlo, u, fn, w.el[STRESS_N])
     mass_times(m, an, man)
     sc = 0.0
     for i in range(m.free.shape[0]):
@@ -117,25 +128,30 @@ def predict_newmark(m, w, s, c):  # pragma: no cover
 
 @njit(cache=True, error_model="numpy", inline="always")
 def evaluate_newmark(m, w, s, c, need):  # pragma: no cover
-    """R = (1 − α_m) M a + α_m M a_n + (1 − α_f) f_int(q) + α_f f_int(q_n) − f_ext, a = (q − base)/(βΔt²),
-    f_ext = FULL2 + (1 − α_f) F(t_{n+1}, q); tangent (1 − α_m)/(βΔt²) M + (1 − α_f) (K(q) − ∂F/∂q)."""
+    """R = (1 − α_m) M a + α_m M a_n + (1 − α_f) f_int(q) + α_f f_int(q_n) − f_ext, a = (Δq − base)/(βΔt²),
+    q = q_n + Δq, f_ext = FULL2 + (1 − α_f) F(t_{n+1}, q); tangent (1 − α_m)/(βΔt²) M + (1 − α_f)
+    (K(q) − ∂F/∂q)."""
     dt = c[0]
     b, am, af = s.par[0], s.par[2], s.par[3]
-    q, base, a, fint, inertia = w.v[Q], w.v[AUX], w.v[DV], w.v[FINT], w.v[INERTIA]
+    q, dq, base, a, fint, inertia = w.v[Q], w.v[DQ], w.v[AUX], w.v[DV], w.v[FINT], w.v[INERTIA]
     full, fext, fn, man = w.v[FULL], w.v[FULL2], w.v[FN], w.v[INERTIA2]
-    gather_free(m, w.x, q)
+    qn = s.state[QN]
+    gather_free(m, w.x, dq)
     ca = 1.0 / (b * dt * dt)
     for g in range(q.shape[0]):
-        a[g] = (q[g] - base[g]) * ca
+        q[g] = qn[g] + dq[g]
+        a[g] = (dq[g] - base[g]) * ca
         fint[g] = 0.0
         inertia[g] = m.pmass[g] * a[g]
     mc = (1.0 - am) * ca
     if need:
         begin_matrix(m, w.ab, mc)
     kf = 1.0 - af
-    on = need or not need  # a runtime True: a literal would compile add_beams once more
-    add_beams(m, w, q, q, 0.0, 1.0, kf, mc, a, fint, inertia, w.el[STRESS], w.el[DSTRAIN], need, on)
-    add_springs(m, w.ab, q, q, 0.5, 0.5, kf, fint, need)
+    on = need or not need  # a runtime True: a literal would compile add_beams_u once more
+    add_beams_u(
+        m, w, w.v[U], dq, 1.0, 0.0, 0.0, 1.0, kf, mc, a, fint, inertia, w.el[STRESS], w.el[DSTRAIN], need, on
+    )
+    add_springs_u(m, w.ab, qn, s.state[QLO], dq, 1.0, kf, fint, need)
     fol1, applied = w.v[AUX3], w.v[FOL]
     for g in range(q.shape[0]):
         fol1[g] = 0.0
@@ -156,22 +172,25 @@ def finish_newmark(m, w, s, c):  # pragma: no cover
     dt, gam, af = c[0], s.par[1], s.par[3]
     st = s.state
     qn, vn, an, q1, v1, a1, react = st[QN], st[VN], st[AN], st[Q1], st[V1], st[A1], st[REACT]
-    q, a, fint, inertia, fn, man = w.v[Q], w.v[DV], w.v[FINT], w.v[INERTIA], w.v[FN], w.v[INERTIA2]
+    qlo, qlo1 = st[QLO], st[QLO1]
+    dq, a, fint, inertia, fn, man = w.v[DQ], w.v[DV], w.v[FINT], w.v[INERTIA], w.v[FN], w.v[INERTIA2]
     fol_n, fol1 = w.v[AUX2], w.v[AUX3]
     work = 0.0
     for g in range(qn.shape[0]):
-        q1[g] = q[g]
+        q1[g], qlo1[g] = two_sum(qn[g], dq[g] + qlo[g])  # q + q_lo compensated (midpoint.finish_two_point)
         a1[g] = a[g]
         v1[g] = vn[g] + dt * ((1.0 - gam) * an[g] + gam * a[g])
         react[g] = 0.0
-        work += 0.5 * (s.loads[0, g] + fol_n[g] + s.loads[1, g] + fol1[g]) * (q[g] - qn[g])
+        work += 0.5 * (s.loads[0, g] + fol_n[g] + s.loads[1, g] + fol1[g]) * dq[g]
     work_r = 0.0
     for j in range(m.constrained.shape[0]):
         g = m.constrained[j]
+        q1[g] = s.cvals[1, j]
+        qlo1[g] = 0.0
         r_new = inertia[g] + fint[g] - s.loads[1, g] - fol1[g]
         r_old = man[g] + fn[g] - s.loads[0, g] - fol_n[g]
         react[g] = r_new
-        work_r += 0.5 * (r_old + r_new) * (q[g] - qn[g])
+        work_r += 0.5 * (r_old + r_new) * dq[g]
     stress, stress_n, out = w.el[STRESS], w.el[STRESS_N], w.el[STRESS2]
     for e in range(stress.shape[0]):
         for k in range(3):
@@ -230,7 +249,9 @@ class NewmarkFamily(Integrator):
     def init(self, assembly: Assembly, state: State) -> State:
         """Add the initial acceleration ``extra["a"]`` [n_dofs] from ``M a_0 = f_ext(t_0) − f_int(q_0)``
         (follower loads at q_0 included) on the free dofs, unless the state already carries one (a restart,
-        or a chosen a_0)."""
+        or a chosen a_0); and the compensation ``extra["q_lo"]`` (zeros) unless it carries one."""
+        if "q_lo" not in state.extra:  # the compensation of q the compiled steps carry
+            state = State(state.t, state.q, state.v, {**state.extra, "q_lo": np.zeros_like(state.q)})
         if "a" in state.extra:
             return state
         free = assembly.free
@@ -421,7 +442,10 @@ class NewmarkFamily(Integrator):
             reactions=reactions,
             work_reactions=work_r,
         )
-        return State(state.t + dt, q, v, {**state.extra, "a": a}), step_info
+        extra = {**state.extra, "a": a}
+        if "q_lo" in extra:  # the vectorised step solves for q_{n+1}: no compensation
+            extra["q_lo"] = np.zeros_like(q)
+        return State(state.t + dt, q, v, extra), step_info
 
 
 class Newmark(NewmarkFamily):
