@@ -42,8 +42,8 @@ import numpy as np
 from numba import njit
 from numba.extending import overload
 
-from reissner.elements.lagrange_numba import MAX_DOFS, lagrange_kernel, lagrange_kernel_u, lagrange_tables
-from reissner.elements.linear_numba import compensated_properties, element_kernel, element_kernel_u
+from reissner.elements.lagrange_numba import MAX_DOFS, lagrange_kernel_u, lagrange_tables
+from reissner.elements.linear_numba import compensated_properties, element_kernel_u
 
 __all__ = [
     "CompiledModel",
@@ -407,47 +407,17 @@ def begin_matrix(m, ab, mass_coeff):  # pragma: no cover
 
 
 @njit(cache=True, error_model="numpy")
-def add_beams(
-    m, w, qa, qb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
-):  # pragma: no cover
-    """The beam groups' algorithmic force f(qa, qb; α) [nd] added to fint; if inert, their consistent-mass
-    product M dv added to inertia; if need, ``kscale · (∂f/∂qb + s ∂f/∂qa) + mass_coeff · M`` added to the
-    band storage w.ab; stress, dstrain [n_rows, 3] the element outputs of
-    :func:`~reissner.elements.linear_numba.element_kernel` (rows of the linear elements) and of
-    :func:`add_lagrange_beams` (the higher-order Gauss points' rows)."""
-    edofs, emass = m.edofs, m.emass
-    ab = w.ab
-    xa, xb, fe, Ke = w.r6[0], w.r6[1], w.r6[2], w.Ke
-    for e in range(edofs.shape[0]):
-        for a in range(6):
-            g = edofs[e, a]
-            xa[0, a] = qa[g]
-            xb[0, a] = qb[g]
-        element_kernel(m.props, e, xa, xb, 0, alpha, s, need, fe, Ke, stress, dstrain, 0)
-        for a in range(6):
-            g = edofs[e, a]
-            fint[g] += fe[0, a]
-            if inert:
-                t = 0.0
-                for b in range(6):
-                    t += emass[e, a, b] * dv[edofs[e, b]]
-                inertia[g] += t
-        if need:
-            add_element_matrix(m, ab, e, Ke, kscale, mass_coeff)
-    higher_order_beams(
-        m, w, qa, qb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
-    )
-
-
-@njit(cache=True, error_model="numpy")
 def add_beams_u(
     m, w, u, du, wa, wb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
 ):  # pragma: no cover
-    """:func:`add_beams` between the configurations q0 + u_a and q0 + u_a + Δ, u_a = u + wa du and
-    Δ = wb du (u [nd] the displacements from the reference, du [nd] the step's increments): the kernels on
-    displacements (:func:`~reissner.elements.linear_numba.element_kernel_u`), whose strains keep their
-    relative precision however small the motion. The tangent is with respect to du scaled as in
-    :func:`add_beams` (``kscale``, ``s``)."""
+    """The beam groups' algorithmic force f(q_a, q_b; α) [nd] added to fint between the configurations
+    q_a = q0 + u + wa du and q_b = q_a + wb du (u [nd] the displacements from the reference, du [nd] the
+    step's increments), by the kernels on displacements
+    (:func:`~reissner.elements.linear_numba.element_kernel_u`, whose strains keep their relative precision
+    however small the motion); if inert, their consistent-mass product M dv added to inertia; if need,
+    ``kscale · (∂f/∂q_b + s ∂f/∂q_a) + mass_coeff · M`` added to the band storage w.ab; stress, dstrain
+    [n_rows, 3] the element outputs (rows of the linear elements, then the higher-order Gauss points' rows
+    of :func:`add_lagrange_beams_u`)."""
     edofs, emass = m.edofs, m.emass
     ab = w.ab
     xa, xb, fe, Ke = w.r6[0], w.r6[1], w.r6[2], w.Ke
@@ -473,46 +443,19 @@ def add_beams_u(
 
 
 @njit(cache=True, error_model="numpy")
-def add_lagrange_beams(
-    m, w, qa, qb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
-):  # pragma: no cover
-    """:func:`add_beams` for the higher-order group (called by it): the force of
-    :func:`~reissner.elements.lagrange_numba.lagrange_kernel` added to fint, M dv to inertia (if inert),
-    ``kscale · (∂f/∂qb + s ∂f/∂qa) + mass_coeff · M`` to the band storage (if need); the Gauss points'
-    outputs in their rows of stress, dstrain. w.Kb[0] holds the element tangent."""
-    _lagrange_beams(
-        m, w, qa, qb, False, 0.0, 1.0, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need,
-        inert,
-    )  # fmt: skip
-
-
-@njit(cache=True, error_model="numpy")
 def add_lagrange_beams_u(
     m, w, u, du, wa, wb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
 ):  # pragma: no cover
-    """:func:`add_beams_u` for the higher-order group (called by it), with
-    :func:`~reissner.elements.lagrange_numba.lagrange_kernel_u`."""
-    _lagrange_beams(
-        m, w, u, du, True, wa, wb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need,
-        inert,
-    )  # fmt: skip
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _lagrange_beams(
-    m, w, qa, qb, comp, wa, wb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
-):  # pragma: no cover
+    """:func:`add_beams_u` for the higher-order group (called by it): the force of
+    :func:`~reissner.elements.lagrange_numba.lagrange_kernel_u` added to fint, M dv to inertia (if inert),
+    the tangent and mass to the band storage (if need); the Gauss points' outputs in their rows of stress,
+    dstrain. w.Kb[0] holds the element tangent."""
     hd, hm, band_of = m.hdofs, m.hmass, m.band_of
     ab = w.ab
     Ke = w.Kb[0]
     kv = 2 * m.band[0]
     for e in range(hd.shape[0]):
-        if comp:
-            lagrange_kernel_u(
-                m.hgauss, hd, e, m.q0, qa, qb, wa, wb, alpha, s, need, fint, Ke, stress, dstrain
-            )
-        else:
-            lagrange_kernel(m.hgauss, hd, e, qa, qb, alpha, s, need, fint, Ke, stress, dstrain)
+        lagrange_kernel_u(m.hgauss, hd, e, m.q0, u, du, wa, wb, alpha, s, need, fint, Ke, stress, dstrain)
         nd = 3 * (hd[e, 12] + 1)
         if inert:
             for a in range(nd):
@@ -563,49 +506,6 @@ def mass_times(m, v, out):  # pragma: no cover
 
 
 @njit(cache=True, error_model="numpy")
-def internal_force(m, w, q, out, stress):  # pragma: no cover
-    """out = f_int(q) [nd] of the beams and springs (static force); stress [n_rows, 3] the resultants
-    (row 4 of w.el takes the unused strain increments)."""
-    for g in range(q.shape[0]):
-        out[g] = 0.0
-    no = q.shape[0] < 0  # a runtime False: literal flags would compile add_beams once more
-    add_beams(m, w, q, q, 0.0, 1.0, 0.0, 0.0, q, out, out, stress, w.el[4], no, no)
-    add_springs(m, w.ab, q, q, 0.5, 0.5, 0.0, out, no)
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def add_springs(m, ab, qa, qb, wb, wa, tw, fint, need):  # pragma: no cover
-    """The springs' force K (wb u_b + wa u_a) (u = q − reference) added to fint, and tw · K to the band
-    storage ab (if need)."""
-    sdofs, sk, sref, band_of = m.sdofs, m.sk, m.sref, m.band_of
-    kv = 2 * m.band[0]
-    for k in range(sdofs.shape[0]):
-        st = sk[k]
-        g0, g1 = sdofs[k, 0], sdofs[k, 1]
-        u0 = wb * (qb[g0] - sref[k, 0]) + wa * (qa[g0] - sref[k, 0])
-        if g1 < 0:  # grounded: K = k [[1]]
-            fint[g0] += st * u0
-            if need:
-                r0 = band_of[g0]
-                if r0 >= 0:
-                    ab[r0, kv] += tw * st
-            continue
-        u1 = wb * (qb[g1] - sref[k, 1]) + wa * (qa[g1] - sref[k, 1])
-        fint[g0] += st * u0 + -st * u1  # K = k [[1, −1], [−1, 1]]
-        fint[g1] += -st * u0 + st * u1
-        if need:
-            t = tw * st
-            r0, r1 = band_of[g0], band_of[g1]
-            if r0 >= 0:
-                ab[r0, kv] += t
-            if r1 >= 0:
-                ab[r1, kv] += t
-            if r0 >= 0 and r1 >= 0:  # within the band: the system's pattern has the springs' dof pairs
-                ab[r1, kv + r0 - r1] -= t
-                ab[r0, kv + r1 - r0] -= t
-
-
-@njit(cache=True, error_model="numpy")
 def internal_force_u(m, w, qn, qlo, u, out, stress):  # pragma: no cover
     """out = f_int(q) [nd] of the beams and springs at q = q0 + u, u [nd] the displacements
     (q0 + u = qn + qlo, qn [nd] rounded, qlo its compensation); stress [n_rows, 3] the resultants."""
@@ -650,7 +550,9 @@ def add_springs_u(m, ab, qn, qlo, du, wd, tw, fint, need):  # pragma: no cover
 
 @njit(cache=True, error_model="numpy", inline="always")
 def strain_dissipation_u(m, du, dstrain):  # pragma: no cover
-    """:func:`strain_dissipation` with the springs' Δu from the step's increments du [nd]."""
+    """Σ_e L_e (EA ΔΓ₁² + GA ΔΓ₂² + EI Δκ²) from the strain increments dstrain [n_rows, 3] (and its
+    Gauss-point sum Σ_g w_g J_g (…) over the higher-order elements), plus the springs' Δuᵀ K Δu from the
+    step's increments du [nd] (J per unit α)."""
     p = m.props
     d = 0.0
     for e in range(p.shape[0]):
@@ -664,27 +566,6 @@ def strain_dissipation_u(m, du, dstrain):  # pragma: no cover
         if g1 >= 0:
             x -= du[g1]
         d += m.sk[k] * x * x
-    return d
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def strain_dissipation(m, qa, qb, dstrain):  # pragma: no cover
-    """Σ_e L_e (EA ΔΓ₁² + GA ΔΓ₂² + EI Δκ²) from the strain increments dstrain [n_rows, 3] (and its
-    Gauss-point sum Σ_g w_g J_g (…) over the higher-order elements), plus the springs' Δuᵀ K Δu between qa
-    and qb (J per unit α)."""
-    p = m.props
-    d = 0.0
-    for e in range(p.shape[0]):
-        d += p[e, 0] * (
-            p[e, 4] * dstrain[e, 0] ** 2 + p[e, 5] * dstrain[e, 1] ** 2 + p[e, 6] * dstrain[e, 2] ** 2
-        )
-    d += higher_order_dissipation(m, dstrain)
-    for k in range(m.sdofs.shape[0]):
-        g0, g1 = m.sdofs[k, 0], m.sdofs[k, 1]
-        du = (qb[g0] - m.sref[k, 0]) - (qa[g0] - m.sref[k, 0])
-        if g1 >= 0:
-            du -= (qb[g1] - m.sref[k, 1]) - (qa[g1] - m.sref[k, 1])
-        d += m.sk[k] * du * du
     return d
 
 
@@ -789,11 +670,6 @@ def _has_group(m) -> bool:
     return m.types[m.fields.index("hdofs")].ndim == 2
 
 
-def higher_order_beams(m, w, qa, qb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert):
-    """:func:`add_lagrange_beams`, or nothing on a model without higher-order elements (compiled code)."""
-    raise NotImplementedError("compiled code only")
-
-
 def higher_order_measures(m, q, qlo, v, res):
     """:func:`lagrange_measures`, or zeros on a model without higher-order elements (compiled code)."""
     raise NotImplementedError("compiled code only")
@@ -814,17 +690,6 @@ def higher_order_mass_times(m, v, out):
 def higher_order_dissipation(m, dstrain):
     """:func:`lagrange_dissipation`, or 0 on a model without higher-order elements (compiled code)."""
     raise NotImplementedError("compiled code only")
-
-
-@overload(higher_order_beams)
-def _ol_beams(m, w, qa, qb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert):
-    def beams(m, w, qa, qb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert):
-        add_lagrange_beams(m, w, qa, qb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert)
-
-    def none(m, w, qa, qb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert):
-        return None
-
-    return beams if _has_group(m) else none
 
 
 @overload(higher_order_measures)
