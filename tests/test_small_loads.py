@@ -66,8 +66,8 @@ def test_the_scheme_on_q_n_plus_1_resolves_a_tenth_of_a_millinewton():
     assert err <= 1e-4
 
 
-@pytest.mark.slow
 def test_the_bar_of_10_000_elements_gets_its_impulse_to_1e_9():
+    # 7.7e-12 measured (≈ 6 s)
     err, _ = impulse_error("energy-conserving", 1e-8, 10_000)
     assert err <= 1e-9
 
