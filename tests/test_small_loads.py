@@ -105,6 +105,16 @@ def test_momentum_and_displacement_scale_with_the_load(scheme):
     assert u[-1] < 0.0
 
 
+@pytest.mark.parametrize("force", [1e-8, 1.0])
+def test_the_energy_balance_closes_at_any_load_size(force):
+    # T, V from the compensated state, the work from Δq: the balance at ~3e-15 of an energy scale ∝ F²
+    r = reissner.simulate(
+        pushed_bar(force, 200), reissner.EnergyConserving(), dt=1e-5, t_end=6e-3, save_every=100
+    )
+    assert r.energy_scale == pytest.approx(1.593e-5 * force**2, rel=1e-3)
+    assert np.abs(r.energy_balance_residual).max() <= 1e-12 * r.energy_scale
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     x0=st.floats(-1e3, 1e3, allow_nan=False),
