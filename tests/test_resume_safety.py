@@ -200,6 +200,12 @@ def test_altered_checkpoints_are_refused(tmp_path):
     short = Checkpoint.load(Checkpoint(**{**good.__dict__, "q": good.q[:-3]}).save(tmp_path / "short.npz"))
     with pytest.raises(ValueError, match=r"checkpoint array 'q' has shape \(\d+,\), this run needs"):
         _library_run(tmp_path, resume=short)
+    # a scheme state without the compensation row q_lo (another scheme's, or an older version's)
+    assert "q_lo" in good.extra
+    extra = {k: a for k, a in good.extra.items() if k != "q_lo"}
+    old_kind = Checkpoint.load(Checkpoint(**{**good.__dict__, "extra": extra}).save(tmp_path / "old.npz"))
+    with pytest.raises(ValueError, match=r"lacks array 'extra__q_lo'.*run again without resuming"):
+        _library_run(tmp_path, resume=old_kind)
 
 
 def test_a_second_run_into_a_locked_out_exits_2_and_the_first_is_intact(reference, tmp_path, capsys):

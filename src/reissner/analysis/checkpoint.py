@@ -302,7 +302,11 @@ class Checkpoint:
             expected["reactions"], got["reactions"] = tuple(reactions_shape), np.shape(self.reactions)
         for name in sorted(set(expected) | set(got)):
             if name not in got:
-                raise ValueError(f"cannot resume: the checkpoint lacks array {name!r}")
+                raise ValueError(
+                    f"cannot resume: the checkpoint lacks array {name!r}, which this run's scheme state "
+                    "holds (a checkpoint of another scheme, or of an older reissner); run again without "
+                    "resuming"
+                )
             if expected.get(name) != got[name]:
                 raise ValueError(
                     f"cannot resume: checkpoint array {name!r} has shape {got[name]}, this run needs "
