@@ -81,3 +81,18 @@ def paired_steps(integrator, fast, ref, state, dt: float, n_steps: int, newton=N
         assert i_fast.newton.iterations == i_ref.newton.iterations
         assert i_fast.newton.converged_by == i_ref.newton.converged_by
         yield s_fast, i_fast, s_ref, i_ref
+
+
+#: Every registry scheme, with non-trivial parameters (the compiled-step tests run them all).
+SCHEMES = [
+    reissner.EnergyConserving(),
+    reissner.EnergyDecaying(alpha=0.1, beta=0.05),
+    reissner.GamsViscous(c=0.1),
+    reissner.Midpoint(),
+    reissner.Trapezoidal(),
+    reissner.Newmark(beta=0.3, gamma=0.6),
+    reissner.HHT(hht_alpha=-0.1),
+    reissner.GeneralizedAlpha(rho_inf=0.6),
+    reissner.EnergyMomentum(),
+    reissner.EnergyDecaying2(alpha=0.05, beta=0.03),
+]

@@ -14,21 +14,8 @@ from reissner.assembly import Assembly
 from reissner.integrators import State
 from reissner.model.library import flying_beam
 
-from conftest import assert_step_tangent, assert_steps_agree, paired_steps, pinned_model
+from conftest import SCHEMES, assert_step_tangent, assert_steps_agree, paired_steps, pinned_model
 
-#: Every scheme, with non-trivial parameters.
-SCHEMES = [
-    reissner.EnergyConserving(),
-    reissner.EnergyDecaying(alpha=0.1, beta=0.05),
-    reissner.GamsViscous(c=0.1),
-    reissner.Midpoint(),
-    reissner.Trapezoidal(),
-    reissner.Newmark(beta=0.3, gamma=0.6),
-    reissner.HHT(hht_alpha=-0.1),
-    reissner.GeneralizedAlpha(rho_inf=0.6),
-    reissner.EnergyMomentum(),
-    reissner.EnergyDecaying2(alpha=0.05, beta=0.03),
-]
 #: schemes with an exact energy identity E_{n+1} − E_n = W − D
 ENERGY_EXACT = [
     s for s in SCHEMES if type(s).__name__ in {"EnergyConserving", "EnergyDecaying", "GamsViscous"}

@@ -16,6 +16,7 @@ from reissner.elements.lagrange_numba import algorithmic_force_ho_compiled
 from reissner.integrators import State
 from reissner.model.timefunctions import RectangularPulse
 
+from conftest import SCHEMES as ALL_SCHEMES
 from conftest import assert_steps_agree, paired_steps
 
 
@@ -94,17 +95,8 @@ def bent_model(orders) -> Model:
     return m
 
 
-#: Every scheme that takes higher-order elements, with non-trivial parameters.
-SCHEMES = [
-    reissner.EnergyConserving(),
-    reissner.EnergyDecaying(alpha=0.1, beta=0.05),
-    reissner.GamsViscous(c=0.1),
-    reissner.Midpoint(),
-    reissner.Trapezoidal(),
-    reissner.Newmark(beta=0.3, gamma=0.6),
-    reissner.HHT(hht_alpha=-0.1),
-    reissner.GeneralizedAlpha(rho_inf=0.6),
-]
+#: Every scheme that takes higher-order elements (all but EM and ED2), with non-trivial parameters.
+SCHEMES = [s for s in ALL_SCHEMES if not isinstance(s, (reissner.EnergyMomentum, reissner.EnergyDecaying2))]
 MODELS = {"p2": (2, 2), "p3": (3, 3), "p1+p2": (1, 2, 1)}
 
 

@@ -10,33 +10,12 @@ from __future__ import annotations
 import numpy as np
 
 from oracle.linear import sinc_and_derivative
-from reissner.elements.higher_order import LagrangeElementData
+
+# the kinematic operators are the library's (numpy, used by its strains); the force below is the oracle
+from reissner.elements.higher_order import LagrangeElementData, _kinematics, _operators
 from reissner.elements.linear import AlgorithmicForce
 
 __all__ = ["algorithmic_force_ho"]
-
-
-def _operators(data: LagrangeElementData, g: int):
-    """At Gauss point g: dR [ne, 2, nd] = ∂r′/∂q_e, G [nd] = ∂θ_g/∂q_e, K [ne, nd] = ∂κ/∂q_e."""
-    ne, nd = data.dofs.shape
-    dNds = data.dN[g][None, :] / data.jac[:, g][:, None]  # [ne, p+1]
-    dR = np.zeros((ne, 2, nd))
-    dR[:, 0, 0::3] = dNds
-    dR[:, 1, 1::3] = dNds
-    G = np.zeros(nd)
-    G[2::3] = data.N[g]
-    K = np.zeros((ne, nd))
-    K[:, 2::3] = dNds
-    return dR, G, K
-
-
-def _kinematics(data, g, dR, G, K, qe):
-    rp = np.einsum("eik,ek->ei", dR, qe)
-    th = data.theta0[:, g] + qe @ G
-    kappa = np.einsum("ek,ek->e", K, qe)
-    c, s = np.cos(th), np.sin(th)
-    gam = np.column_stack([c * rp[:, 0] + s * rp[:, 1], -s * rp[:, 0] + c * rp[:, 1]]) - data.gamma0[:, g]
-    return rp, th, kappa, gam, c, s
 
 
 def algorithmic_force_ho(

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from reissner.elements.linear import AlgorithmicForce, ElementData
+# the kinematics and strains are the library's (numpy, used by its energies); the force below is the oracle
+from reissner.elements.linear import AlgorithmicForce, ElementData, _kinematics, _material_strain
 
 __all__ = ["algorithmic_force", "sinc_and_derivative"]
 
@@ -17,22 +18,6 @@ __all__ = ["algorithmic_force", "sinc_and_derivative"]
 _DR = np.array([[-1.0, 0, 0, 1.0, 0, 0], [0, -1.0, 0, 0, 1.0, 0]])  # L·∂r′/∂q_e   (2, 6)
 _G = np.array([0, 0, 0.5, 0, 0, 0.5])  # ∂θ_g/∂q_e
 _K = np.array([0, 0, -1.0, 0, 0, 1.0])  # L·∂κ/∂q_e
-
-
-def _kinematics(data: ElementData, qe: np.ndarray):
-    """r′ [ne, 2], θ_g [ne], κ [ne] of element configurations qe [ne, 6]."""
-    L = data.length
-    rp = (qe[:, 3:5] - qe[:, 0:2]) / L[:, None]
-    thg = data.theta0 + 0.5 * (qe[:, 2] + qe[:, 5])
-    kappa = (qe[:, 5] - qe[:, 2]) / L
-    return rp, thg, kappa
-
-
-def _material_strain(data: ElementData, rp, thg):
-    """Γ = R(θ_g)ᵀ r′ − Γ₀ [ne, 2], with cos θ_g and sin θ_g."""
-    c, s = np.cos(thg), np.sin(thg)
-    gam = np.column_stack([c * rp[:, 0] + s * rp[:, 1], -s * rp[:, 0] + c * rp[:, 1]]) - data.gamma0
-    return gam, c, s
 
 
 def sinc_and_derivative(x):
