@@ -140,14 +140,44 @@ def _time_function(time_function: TimeFunction | None) -> TimeFunction:
 
 
 class Model:
-    """A planar beam model built through the Python API. At most ``MAX_ELEMENTS`` elements (a resource
-    guard against typos such as ``n_elements = 1e9``; raise it on the class if you mean it).
+    """A planar beam model built through the Python API.
 
-    Example::
+    Nodes carry the dofs (x, y, θ): position (m) and section rotation (rad, counter-clockwise). Members,
+    arcs and polylines of 2-node or higher-order elements are added with their :class:`Section`; supports,
+    hinges, springs, point masses, loads (dead, follower, distributed, gravity), prescribed motion and
+    initial velocities complete the model. The model is plain data: :func:`~reissner.simulate` and the
+    static and modal analyses build their operators from it.
 
-        m = Model("flying beam")
-        beam = m.add_member(start=(6, 0), end=(0, 8), n_elements=10, section=sec)
-        m.add_nodal_load(beam.start, fx=8, moment=-80, time_function=RectangularPulse(0, 2.5))
+    Parameters
+    ----------
+    name : str, default "model"
+        A name, kept in results and model files.
+
+    Attributes
+    ----------
+    MAX_ELEMENTS : int
+        At most this many elements (2 000 000): a resource guard against typos such as
+        ``n_elements = 1e9``; raise it on the class if you mean it.
+    members : list of Member
+        The members in the order they were added.
+    loads : list of NodalLoad
+        The dead nodal loads.
+
+    See Also
+    --------
+    reissner.load_model : A model (and its analysis) from a TOML model file.
+
+    Examples
+    --------
+    The flying beam: a free beam of 10 elements pushed at one end by a force and a moment.
+
+    >>> from reissner import Model, RectangularPulse, Section
+    >>> sec = Section(EA=1e4, GA=1e4, EI=500.0, rhoA=1.0, rhoI=10.0)
+    >>> m = Model("flying beam")
+    >>> beam = m.add_member(start=(6, 0), end=(0, 8), n_elements=10, section=sec)
+    >>> load = m.add_nodal_load(beam.start, fx=8, moment=-80, time_function=RectangularPulse(0, 2.5))
+    >>> m.n_nodes, m.n_elements, m.n_dofs
+    (11, 10, 33)
     """
 
     MAX_ELEMENTS = 2_000_000

@@ -53,7 +53,18 @@ class TimeFunction:
 
 @dataclass(frozen=True)
 class Constant(TimeFunction):
-    """``f(t) = value`` for all t."""
+    """A constant load factor: ``f(t) = value`` for all t.
+
+    Parameters
+    ----------
+    value : float, default 1.0
+        The load factor (dimensionless).
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not a finite number.
+    """
 
     value: float = 1.0
     kind = "constant"
@@ -67,7 +78,28 @@ class Constant(TimeFunction):
 
 @dataclass(frozen=True)
 class Ramp(TimeFunction):
-    """0 before ``t_start``, linear to ``value`` at ``t_end``, then held."""
+    """A ramp: 0 before ``t_start``, linear to ``value`` at ``t_end``, then held.
+
+    Parameters
+    ----------
+    t_start : float, default 0.0
+        Start of the ramp (s).
+    t_end : float, default 1.0
+        End of the ramp (s), > ``t_start``.
+    value : float, default 1.0
+        The load factor reached at ``t_end`` and held after it (dimensionless).
+
+    Raises
+    ------
+    ValueError
+        If a parameter is not a finite number or ``t_end <= t_start``.
+
+    Examples
+    --------
+    >>> from reissner import Ramp
+    >>> Ramp(t_start=0.0, t_end=2.0, value=4.0)([0.0, 1.0, 3.0])
+    array([0., 2., 4.])
+    """
 
     t_start: float = 0.0
     t_end: float = 1.0
@@ -86,8 +118,33 @@ class Ramp(TimeFunction):
 
 @dataclass(frozen=True)
 class RectangularPulse(TimeFunction):
-    """``value`` for ``t_start < t < t_end``, 0 outside, ``value/2`` at the two jumps (the mean of the
-    one-sided limits; :meth:`limit` gives each)."""
+    """A rectangular pulse: ``value`` for ``t_start < t < t_end``, 0 outside.
+
+    At the two jumps ``f`` is ``value/2``, the mean of the one-sided limits; :meth:`limit` gives each.
+
+    Parameters
+    ----------
+    t_start : float, default 0.0
+        Time the pulse switches on (s).
+    t_end : float, default 1.0
+        Time the pulse switches off (s), > ``t_start``.
+    value : float, default 1.0
+        The load factor during the pulse (dimensionless).
+
+    Raises
+    ------
+    ValueError
+        If a parameter is not a finite number or ``t_end <= t_start``.
+
+    Examples
+    --------
+    >>> from reissner import RectangularPulse
+    >>> f = RectangularPulse(0.0, 2.5)
+    >>> f([0.0, 1.0, 2.5, 3.0])
+    array([0.5, 1. , 0.5, 0. ])
+    >>> float(f.limit(2.5, -1)), float(f.limit(2.5, +1))
+    (1.0, 0.0)
+    """
 
     t_start: float = 0.0
     t_end: float = 1.0
@@ -117,7 +174,24 @@ class RectangularPulse(TimeFunction):
 
 @dataclass(frozen=True)
 class Hat(TimeFunction):
-    """Triangle: 0 at ``t_start``, ``value`` at ``t_peak``, 0 at ``t_end`` and after."""
+    """A triangle (hat): 0 at ``t_start``, ``value`` at ``t_peak``, 0 at ``t_end`` and after.
+
+    Parameters
+    ----------
+    t_start : float, default 0.0
+        Start of the rise (s); 0 before it.
+    t_peak : float, default 0.5
+        Time of the peak (s), > ``t_start``.
+    t_end : float, default 1.0
+        End of the fall (s), > ``t_peak``.
+    value : float, default 1.0
+        The load factor at the peak (dimensionless).
+
+    Raises
+    ------
+    ValueError
+        If a parameter is not a finite number or the times are not increasing.
+    """
 
     t_start: float = 0.0
     t_peak: float = 0.5
@@ -138,7 +212,22 @@ class Hat(TimeFunction):
 
 @dataclass(frozen=True)
 class Sine(TimeFunction):
-    """``value * sin(2π frequency t + phase)``; frequency in Hz, phase in rad."""
+    """A sine: ``f(t) = value · sin(2π · frequency · t + phase)``.
+
+    Parameters
+    ----------
+    frequency : float, default 1.0
+        Frequency (Hz), > 0.
+    value : float, default 1.0
+        Amplitude of the load factor (dimensionless).
+    phase : float, default 0.0
+        Phase at t = 0 (rad).
+
+    Raises
+    ------
+    ValueError
+        If ``frequency`` is not > 0, or ``value`` or ``phase`` is not a finite number.
+    """
 
     frequency: float = 1.0
     value: float = 1.0
@@ -157,7 +246,27 @@ class Sine(TimeFunction):
 
 @dataclass(frozen=True)
 class PiecewiseLinear(TimeFunction):
-    """Linear interpolation in a table; held constant outside it."""
+    """A table: linear interpolation between the points, held constant outside them.
+
+    Parameters
+    ----------
+    times : sequence of float, shape (n,), default (0.0, 1.0)
+        The table's times (s), strictly increasing, n >= 1. Stored as a tuple of floats.
+    values : sequence of float, shape (n,), default (0.0, 1.0)
+        The load factor at each time (dimensionless). Stored as a tuple of floats.
+
+    Raises
+    ------
+    ValueError
+        If ``times`` and ``values`` differ in length or are empty, hold a non-finite number, or ``times``
+        is not strictly increasing.
+
+    Examples
+    --------
+    >>> from reissner import PiecewiseLinear
+    >>> PiecewiseLinear(times=(0.0, 1.0, 2.0), values=(0.0, 2.0, 2.0))([0.5, 5.0])
+    array([1., 2.])
+    """
 
     times: tuple = field(default=(0.0, 1.0))
     values: tuple = field(default=(0.0, 1.0))
@@ -183,9 +292,25 @@ class PiecewiseLinear(TimeFunction):
 
 @dataclass(frozen=True)
 class SpinUp(TimeFunction):
-    """Smooth spin-up to a constant rate (the B2 manoeuvre): the angle (rad) for rate ``omega`` (rad/s)
-    reached at ``t_ramp`` (s), f(t) = (ω/T)[t²/2 + (T/2π)²(cos(2πt/T) − 1)] for 0 ≤ t ≤ T,
-    ω(t − T/2) after, 0 before. Velocity and acceleration are continuous."""
+    """A smooth spin-up to a constant rate (the B2 manoeuvre), as an angle (rad).
+
+    The angle for the rate ``omega`` reached at ``t_ramp`` = T:
+    f(t) = (ω/T)[t²/2 + (T/2π)²(cos(2πt/T) − 1)] for 0 ≤ t ≤ T, ω(t − T/2) after, 0 before.
+    Its rate and acceleration are continuous. Used as the time function of a prescribed rotation of
+    amplitude 1 (rad).
+
+    Parameters
+    ----------
+    omega : float, default 1.0
+        The final rate (rad/s).
+    t_ramp : float, default 1.0
+        Time the final rate is reached (s), > 0.
+
+    Raises
+    ------
+    ValueError
+        If ``omega`` is not a finite number or ``t_ramp`` is not > 0.
+    """
 
     omega: float = 1.0
     t_ramp: float = 1.0
