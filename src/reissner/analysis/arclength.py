@@ -260,12 +260,69 @@ def solve_displacement_control(
     on_step: OnStep | None = None,
     should_stop: Callable[[], bool] | None = None,
 ) -> PathResult:
-    """Trace the path by prescribing the displacement of ``dof`` ("x", "y" or "theta") of ``node`` from 0
-    to ``target`` (m or rad, relative to the reference) in ``n_steps`` equal increments; λ, the factor on the
-    model's loads, is the unknown that makes each state an equilibrium. A failed step is halved, up to
-    ``max_cutbacks`` times in a row; if it still fails, the :class:`NewtonFailure` raised carries the path
-    so far as ``result``. ``on_step`` and ``should_stop`` as in :func:`reissner.solve_static` (an interrupted
-    path has ``status`` "interrupted"). Returns a :class:`PathResult` monitoring that dof."""
+    """Trace an equilibrium path by displacement control of one dof.
+
+    The displacement of ``dof`` of ``node`` goes from 0 to ``target`` (relative to the reference) in
+    ``n_steps`` equal increments; λ, the factor on the model's reference load (all loads and gravity), is
+    the unknown that makes each state an equilibrium. This passes limit points in load (snap-through) but
+    not in the controlled displacement (snap-back). A failed step is halved, up to ``max_cutbacks`` times
+    in a row (logged as a warning).
+
+    Parameters
+    ----------
+    model : Model
+        The model; its masses and initial velocities are not used.
+    node : int
+        Index of the controlled node.
+    dof : {"x", "y", "theta"}
+        The controlled dof of ``node``; it must be free (not fixed or prescribed).
+    target : float
+        The controlled displacement to reach (m or rad), nonzero: m for "x" and "y", rad for "theta".
+    n_steps : int, default 10
+        Number of equal displacement increments, >= 1.
+    newton : NewtonOptions, optional
+        Convergence test and iteration limit (default ``NewtonOptions()``).
+    time : float, optional
+        Time (s) at which the loads' time functions and the prescribed motion are evaluated; None ignores
+        the time functions.
+    max_cutbacks : int, default 8
+        How many times in a row a failing increment may be halved, >= 0.
+    on_step : callable, optional
+        ``on_step(step)`` receives every converged step, as in :func:`solve_static`.
+    should_stop : callable, optional
+        Polled after each step; a true value ends the path there with status "interrupted".
+
+    Returns
+    -------
+    reissner.analysis.arclength.PathResult
+        A :class:`StaticResult` monitoring ``(node, dof)``: ``lam`` (ns,) the load factor,
+        ``displacement`` (ns,) the controlled displacement (m or rad), ``arc`` (ns,) each step's increment,
+        ``q`` (ns, n_nodes, 3) in (m, m, rad), ``resultants`` (ns, n_elements, 3) in (N, N, N m).
+
+    Raises
+    ------
+    ValueError
+        If ``n_steps`` or ``max_cutbacks`` is not a valid integer, ``target`` is zero or not finite,
+        ``node`` is not a node index, ``dof`` is not a dof name, the dof is fixed or prescribed, or the
+        model cannot be analysed.
+    NewtonFailure
+        If a step still fails after ``max_cutbacks`` halvings, or the controlled dof does not respond to
+        the load; its ``result`` attribute holds the path so far.
+
+    Examples
+    --------
+    Mattiasson's cantilever (tip load P, PL²/EI = λ) pushed down at the tip by 0.1, 0.2 and 0.3 L:
+
+    >>> import reissner
+    >>> from reissner.model.library import tip_loaded_cantilever
+    >>> path = reissner.solve_displacement_control(
+    ...     tip_loaded_cantilever(n_elements=8), node=8, dof="y", target=-0.3, n_steps=3
+    ... )
+    >>> path.monitor, path.displacement
+    ((8, 'y'), array([ 0. , -0.1, -0.2, -0.3]))
+    >>> path.lam.round(2)
+    array([0.  , 0.3 , 0.63, 1.  ])
+    """
     check_int("n_steps", n_steps, minimum=1)
     check_int("max_cutbacks", max_cutbacks, minimum=0)
     check_finite("target", target)
@@ -339,18 +396,86 @@ def solve_arclength(
     on_step: OnStep | None = None,
     should_stop: Callable[[], bool] | None = None,
 ) -> PathResult:
-    """Crisfield's arc-length method from the reference (λ = 0) along the model's reference load.
+    """Trace an equilibrium path with Crisfield's arc-length method.
 
-    arc_length: the first step's Δl (m, in the W-norm of the module docstring); by default the length of
-    the linear response to Δλ = lam_end/10 (or 0.1). The path ends when λ reaches ``lam_end`` (the crossing
-    step is redone at λ = lam_end exactly; None: no such end), when ``monitor``'s displacement reaches ±
-    ``max_displacement`` (m or rad), or after ``max_steps`` steps. psi = 0: cylindrical arc; > 0 spherical.
-    Δl adapts to ``desired_iterations`` within [min_arc_length, max_arc_length] (default Δl₀/1000 and
-    10·Δl₀). A step that fails ``max_cutbacks`` times in a row stops the path: NewtonFailure (carrying the
-    path so far as ``result``), or with
-    ``raise_on_failure=False`` the path so far with ``status`` saying why. ``on_step`` and ``should_stop``
-    as in :func:`reissner.solve_static` (an interrupted path has ``status`` "interrupted"). Returns a
-    :class:`PathResult`.
+    The path starts at the reference (λ = 0) and follows the model's reference load (all loads and
+    gravity) through limit points in load and in displacement. Each step satisfies
+    ``ΔuᵀWΔu + ψ²u_ref²Δλ² = Δl²`` (W = 1 on translations, ``rotation_scale²`` on rotations, divided
+    by the number of nodes, so Δl is a root-mean-square nodal increment (m)). Δl adapts to
+    ``desired_iterations``. The path ends when λ reaches ``lam_end`` (the crossing step is redone at
+    λ = lam_end exactly), when the monitored displacement reaches ±``max_displacement``, after
+    ``max_steps`` steps, or when a step fails ``max_cutbacks`` times in a row.
+
+    Parameters
+    ----------
+    model : Model
+        The model; its masses and initial velocities are not used.
+    arc_length : float, optional
+        The first step's Δl (m); by default the length of the linear response to Δλ = lam_end/10 (or 0.1).
+    lam_end : float or None, default 1.0
+        End load factor (dimensionless), nonzero; None: no such end.
+    max_steps : int, default 200
+        At most this many steps, >= 1.
+    monitor : tuple of (int, str), optional
+        ``(node, dof)`` whose displacement (m or rad) is recorded, e.g. ``(12, "y")``; a free dof.
+    max_displacement : float, optional
+        Stop once the monitored displacement reaches this magnitude (m or rad), > 0; needs ``monitor``.
+    psi : float, default 0.0
+        Weight of λ in the constraint (dimensionless), >= 0: 0 is the cylindrical arc, > 0 spherical.
+    desired_iterations : int, default 5
+        Newton iterations per step that Δl adapts to, >= 1.
+    min_arc_length, max_arc_length : float, optional
+        Bounds of Δl (m); default Δl₀/1000 and 10·Δl₀.
+    rotation_scale : float, optional
+        Length (m) that weighs rotations against translations in W, > 0; default the model's length scale.
+    newton : NewtonOptions, optional
+        Convergence test and iteration limit (default ``NewtonOptions()``).
+    time : float, optional
+        Time (s) at which the loads' time functions and the prescribed motion are evaluated; None ignores
+        the time functions.
+    max_cutbacks : int, default 10
+        How many times in a row a failing step may be halved, >= 0.
+    raise_on_failure : bool, default True
+        When a step fails for good: True raises NewtonFailure; False returns the path so far with
+        ``status`` saying why.
+    on_step : callable, optional
+        ``on_step(step)`` receives every converged step, as in :func:`solve_static`.
+    should_stop : callable, optional
+        Polled after each step; a true value ends the path there with status "interrupted".
+
+    Returns
+    -------
+    reissner.analysis.arclength.PathResult
+        A :class:`StaticResult` whose λ need not be monotonic: ``lam`` (ns,), ``arc`` (ns,) the arc length
+        of each step (m), ``displacement`` (ns,) the monitored dof (m or rad), ``q`` (ns, n_nodes, 3),
+        ``resultants`` (ns, n_elements, 3); ``status`` "completed" or why the path stopped;
+        ``limit_points()`` and ``limit_load()`` locate the limit points.
+
+    Raises
+    ------
+    ValueError
+        If an integer or a length is out of range (``psi < 0``, ``lam_end == 0``, a non-positive
+        ``max_displacement``, ``rotation_scale`` or ``arc_length``), ``max_displacement`` is given without
+        ``monitor``, ``monitor`` is not a free ``(node, dof)``, the reference load is zero on the free
+        dofs, or the model cannot be analysed.
+    NewtonFailure
+        With ``raise_on_failure=True``, if a step fails ``max_cutbacks`` times in a row; its ``result``
+        attribute holds the path so far.
+
+    Examples
+    --------
+    Lee's frame past its limit load (λ = PL²/EI):
+
+    >>> import reissner
+    >>> from reissner.model.library import lee_frame
+    >>> model, node = lee_frame(n=10)
+    >>> path = reissner.solve_arclength(
+    ...     model, lam_end=None, arc_length=2.0, monitor=(node, "y"), max_displacement=60.0
+    ... )
+    >>> path.status, path.limit_points()
+    ('completed', array([17]))
+    >>> round(path.limit_load(), 1)
+    18.8
     """
     check_int("max_steps", max_steps, minimum=1)
     check_int("desired_iterations", desired_iterations, minimum=1)

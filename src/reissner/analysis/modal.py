@@ -137,14 +137,66 @@ def modal_analysis(
     time: float | None = None,
     shift: float | None = None,
 ) -> ModalResult:
-    """The ``count`` lowest modes of ``model`` linearised about ``about``.
+    """Compute the ``count`` lowest vibration modes of ``model`` linearised about a configuration.
 
-    about: "reference" (stress free), "static" (the equilibrium under the model's loads by
-    :func:`reissner.solve_static` with ``static_steps`` load steps, ``newton`` and ``time``; follower loads
-    then contribute their load stiffness), or a configuration (``[n_nodes, 3]`` nodal or ``[n_dofs]`` global).
-    shift: σ of the shift-invert iteration (rad²/s², ≤ 0 for a stable configuration); by default
-    ``−1e-6 · max diag(K)/max diag(M)``, a small negative value that keeps ``K − σM`` regular for free
-    bodies. Returns a :class:`ModalResult`.
+    The modes solve ``K_t φ = ω² M φ`` on the free dofs, ``K_t`` the static tangent at the configuration
+    (prestress included; follower loads add their load stiffness, which makes the problem non-symmetric)
+    and ``M`` the consistent mass plus point masses. Fixed and prescribed dofs are held at zero.
+
+    Parameters
+    ----------
+    model : Model
+        The model; it needs mass on its free dofs.
+    count : int, default 6
+        Number of modes, 1 <= count < the number of free dofs.
+    about : {"reference", "static"} or numpy.ndarray, default "reference"
+        The configuration: "reference" (stress free), "static" (the equilibrium under the model's loads by
+        :func:`solve_static` with ``static_steps``, ``newton`` and ``time``), or a configuration array of
+        shape (n_nodes, 3) (nodal x, y, θ in m, m, rad) or (n_dofs,) (global dofs).
+    static_steps : int, default 10
+        Load steps of the static solution for ``about="static"``, >= 1.
+    newton : NewtonOptions, optional
+        Newton options of that static solution.
+    time : float, optional
+        Time (s) at which the loads and prescribed motion are evaluated for ``about="static"``.
+    shift : float, optional
+        The shift σ of the shift-invert iteration (rad²/s²), <= 0 for a stable configuration; by default
+        ``−1e-6 · max diag(K)/max diag(M)``, a small negative value that keeps ``K − σM`` regular for free
+        bodies.
+
+    Returns
+    -------
+    reissner.analysis.modal.ModalResult
+        ``eigenvalues`` (count,) ω² (rad²/s²) ascending; ``omega`` (count,) ``sign(ω²)·√|ω²|`` (rad/s,
+        negative: unstable in that mode); ``frequency`` (count,) (Hz); ``shapes`` (count, n_nodes, 3) mode
+        shapes normalised to φᵀMφ = 1; ``base`` (n_nodes, 3) the configuration; ``about``; ``info`` with the
+        shift, the solver and the residual of each mode.
+
+    Raises
+    ------
+    ValueError
+        If ``count`` or ``static_steps`` is not a valid integer, ``count`` is not below the number of free
+        dofs or above the number of finite modes, ``about`` is neither a known name nor a finite array of
+        one of the two shapes, ``shift`` is not finite, the model has no mass on its free dofs, or the
+        eigensolver fails on a large model.
+    NewtonFailure
+        If the static solution of ``about="static"`` fails.
+
+    Examples
+    --------
+    A clamped, practically shear- and axially-rigid cantilever (EI = ρA = L = 1): its first circular
+    frequency is 1.8751² = 3.516 rad/s in Euler–Bernoulli theory.
+
+    >>> import reissner
+    >>> m = reissner.Model("cantilever")
+    >>> sec = reissner.Section(EA=1e8, GA=1e8, EI=1.0, rhoA=1.0, rhoI=1e-8)
+    >>> beam = m.add_member((0, 0), (1, 0), n_elements=20, section=sec)
+    >>> m.fix(beam.start)
+    >>> modes = reissner.modal_analysis(m, count=3)
+    >>> modes.shapes.shape
+    (3, 21, 3)
+    >>> round(float(modes.omega[0]), 3)
+    3.517
     """
     check_int("count", count, minimum=1)
     check_int("static_steps", static_steps, minimum=1)

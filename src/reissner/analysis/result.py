@@ -132,16 +132,66 @@ class Sink(Protocol):
 
 @dataclass
 class Result:
-    """In-memory results: numpy arrays over saved steps (axis 0 is time).
+    """In-memory results of a run: numpy arrays over the saved steps (axis 0 is time).
 
-    time [nt] (s); q, v [nt, n_nodes, 3]; resultants [nt, n_elements, 3] (N, Q, M); reactions
-    [nt, n_nodes, 3]; support_forces [nt, n_supports, 3] and hinge_forces [nt, n_hinges, 2]
-    (:class:`StepRecord`; the supports and hinges named in ``info["supports"]``, ``info["hinges"]``); every
-    name of
-    :data:`SCALAR_VARIABLES` as an attribute-like entry of ``series`` [nt]. ``status`` is "completed" or
-    "failed"; ``message`` says why a run stopped; ``info`` holds the model name, integrator and its
-    parameters, dt and counters. With ``keep = k`` only the last k records stay in memory (long runs that
-    stream to a file: memory stays constant).
+    :func:`~reissner.simulate` returns one; it is also a sink (``open``, ``write``, ``close``) that receives
+    the same :class:`StepRecord` objects as the netCDF writer. Every name of :data:`SCALAR_VARIABLES` is
+    also an attribute: ``result.energy_total`` is ``result.series("energy_total")``, shape (nt,), in the
+    unit of :data:`UNITS`.
+
+    Parameters
+    ----------
+    info : dict, optional
+        The run's description: model name, integrator and its parameters, dt (s), the time grid, the
+        supports and hinges (``info["supports"]``, ``info["hinges"]``) and counters (wall time (s), Newton
+        iterations, cut-backs, steps in the compiled loop). Filled by ``open``.
+    status : str, default "running"
+        "completed", "failed" or "interrupted" once the run has closed the result.
+    message : str, default ""
+        Why a run stopped early.
+    keep : int or None, default None
+        Keep only the last ``keep`` records in memory (long runs that stream to a file: memory stays
+        constant); None keeps all.
+
+    Attributes
+    ----------
+    n_saved : int
+        Number of saved steps nt.
+    step : numpy.ndarray of int, shape (nt,)
+        Step index of each saved step (0 is the initial state).
+    time : numpy.ndarray, shape (nt,)
+        Time of each saved step (s).
+    q : numpy.ndarray, shape (nt, n_nodes, 3)
+        Nodal (x, y, θ) (m, m, rad).
+    v : numpy.ndarray, shape (nt, n_nodes, 3)
+        Nodal velocities (vx, vy, ω) (m/s, m/s, rad/s).
+    resultants : numpy.ndarray, shape (nt, n_elements, 3)
+        Material stress resultants (N, Q, M) (N, N, N m) of each element at its Gauss point.
+    reactions : numpy.ndarray, shape (nt, n_nodes, 3)
+        Constraint forces and moment on each node (N, N, N m); zero at step 0 and on free dofs.
+    support_forces : numpy.ndarray, shape (nt, n_supports, 3)
+        Force (x, y) (N) and moment (N m) of each support on the structure; NaN on a dof it leaves free.
+    hinge_forces : numpy.ndarray, shape (nt, n_hinges, 2)
+        Force (x, y) (N) the pin of each hinge exerts on the side of its second node.
+    energy_scale : float
+        The largest energy that flows over the saved steps (J), the scale of relative energy measures.
+
+    See Also
+    --------
+    reissner.io.result_to_dataset : The same as an ``xarray.Dataset``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import reissner
+    >>> from reissner.model.library import flying_beam
+    >>> result = reissner.simulate(flying_beam(n_elements=4), "energy-conserving", dt=0.1, t_end=0.5)
+    >>> result.status, result.n_saved, result.q.shape, result.resultants.shape
+    ('completed', 6, (6, 5, 3), (6, 4, 3))
+    >>> result.time
+    array([0. , 0.1, 0.2, 0.3, 0.4, 0.5])
+    >>> bool(np.abs(result.energy_balance_residual).max() < 1e-9 * result.energy_scale)
+    True
     """
 
     info: dict = field(default_factory=dict)

@@ -29,7 +29,22 @@ log = logging.getLogger(__name__)
 
 
 class SimulationError(RuntimeError):
-    """A run stopped early. ``result`` holds everything computed up to the last converged step."""
+    """A run stopped early: a step failed even after its cut-backs.
+
+    Raised by :func:`simulate` with ``throw=True``; a subclass of RuntimeError.
+
+    Parameters
+    ----------
+    message : str
+        What failed, where (step, time in s) and why.
+    result : Result
+        Everything computed up to the last converged step, ``status == "failed"``.
+
+    Attributes
+    ----------
+    result : Result
+        As given.
+    """
 
     def __init__(self, message: str, result: Result):
         super().__init__(message)
@@ -192,11 +207,23 @@ class _Accounting:
 
 @dataclass(frozen=True)
 class StepControl:
-    """Cut-back on failure: a step whose Newton iteration fails (diverges, stagnates, reaches its
-    iteration limit or meets NaN) is split in two halves, recursively, up to ``max_cutbacks`` levels
-    (a step of dt/2^max_cutbacks at the finest); the next step starts at the full dt again. Every cut-back
-    is logged as a warning and counted in ``Result.info["cutbacks"]``. The saved output stays on the
-    grid of the requested dt."""
+    """Cut-back on failure: how often a failed time step is halved before the run gives up.
+
+    A step whose Newton iteration fails (diverges, stagnates, reaches its iteration limit or meets NaN)
+    is split in two halves, recursively, up to ``max_cutbacks`` levels (a step of dt/2^max_cutbacks at
+    the finest); the next step starts at the full dt again. Every cut-back is logged as a warning and
+    counted in ``Result.info["cutbacks"]``. The saved output stays on the grid of the requested dt.
+
+    Parameters
+    ----------
+    max_cutbacks : int, default 4
+        Levels of halving, >= 0; 0 turns cut-backs off.
+
+    Raises
+    ------
+    ValueError
+        If ``max_cutbacks`` is not an integer >= 0.
+    """
 
     max_cutbacks: int = 4
 
@@ -227,26 +254,101 @@ def simulate(
     output_warning_bytes: float = 2e9,
     batched: bool = True,
 ) -> Result:
-    """Integrate ``model`` from ``t_start`` to ``t_end`` (s) with constant step ``dt`` (s).
+    """Integrate ``model`` in time from ``t_start`` to ``t_end`` (s) with a constant step ``dt`` (s).
 
     The time grid t_k = t_start + k·dt is computed from k (never summed) and ends exactly at ``t_end``: the
-    last step is shortened to land on it. Every ``save_every``-th state (and the first and
-    last) goes to the returned :class:`Result` and to each sink. ``progress(step, n_steps, t,
-    newton_iterations, energy_total)`` is called after every step.
+    last step is shortened to land on it. Every ``save_every``-th state (and the first and the last) goes
+    to the returned :class:`Result` and to each sink.
 
-    Robustness: a failed step is cut back (``step_control``, default :class:`StepControl`; pass
-    ``StepControl(0)`` for none). If it still fails, the sinks are closed with status "failed" and, with
-    ``throw=True``, :class:`SimulationError` is raised carrying the partial result; with ``throw=False``
-    the partial result is returned with ``status == "failed"``. ``should_stop()`` is polled after every
-    step: when it returns True the run stops there with status "interrupted". With ``checkpoint`` (a
-    path) a :class:`~reissner.analysis.checkpoint.Checkpoint` of the last saved step is written every
-    ``checkpoint_every`` steps (a multiple of ``save_every``; 0: only at the end, on interruption and on
-    failure); ``resume`` continues from one, giving bitwise the results of the uninterrupted run (the first
-    record written is then the saved step after the checkpoint's). A checkpoint records the run's settings
-    (those above, the Newton options, the package version), the named parts of
-    :func:`~reissner.analysis.checkpoint.model_fingerprint` (time functions included) and
-    ``checkpoint_inputs`` (JSON data describing the caller's further inputs, e.g. the normalised model
-    file); a resume whose run differs in any of them raises ValueError naming what changed.
+    Parameters
+    ----------
+    model : Model
+        The model; its initial state is the reference configuration with the initial velocities
+        (prescribed dofs start at their prescribed value and rate).
+    integrator : Integrator or str
+        The scheme: an :class:`Integrator` or a registry name (:data:`reissner.INTEGRATORS`, e.g.
+        ``"energy-decaying"``), built with its default parameters.
+    dt : float
+        Time step (s), > 0 (and Δt² must not underflow: at least about 1.5e-154 s).
+    t_end : float
+        End time (s), > ``t_start``.
+    t_start : float, default 0.0
+        Start time (s).
+    save_every : int, default 1
+        Save every ``save_every``-th step (and the first and the last), >= 1.
+    newton : NewtonOptions, optional
+        Convergence test of each step's Newton iteration (default ``NewtonOptions()``).
+    sinks : sequence of Sink, default ()
+        Further receivers of the saved records (``open``, ``write``, ``close``), e.g.
+        :class:`reissner.io.NetCDFWriter`; they are closed with the run's status.
+    throw : bool, default True
+        When a step fails for good: True raises :class:`SimulationError`; False returns the partial
+        result with ``status == "failed"``.
+    solver : {"auto", "banded", "sparse"}, default "auto"
+        Linear solver of the Newton steps.
+    progress : callable, optional
+        ``progress(step, n_steps, t, newton_iterations, energy_total)`` is called after every step, with
+        t in s and the total energy in J (NaN for a step that is not saved).
+    step_control : StepControl, optional
+        Cut-back of failed steps (default ``StepControl()``; ``StepControl(0)`` for none).
+    should_stop : callable, optional
+        ``should_stop()`` is polled after every step: when it returns True the run stops there with status
+        "interrupted".
+    checkpoint : str or pathlib.Path, optional
+        Path of a :class:`~reissner.analysis.checkpoint.Checkpoint` of the last saved step, written every
+        ``checkpoint_every`` steps, at the end, on interruption and on failure.
+    checkpoint_every : int, default 0
+        Steps between checkpoints, a multiple of ``save_every``; 0: only at the end, on interruption and
+        on failure.
+    resume : Checkpoint, optional
+        Continue from this checkpoint, giving bitwise the results of the uninterrupted run (the first
+        record written is then the saved step after the checkpoint's). The run's settings (those above,
+        the Newton options, the package version), the model's fingerprint
+        (:func:`~reissner.analysis.checkpoint.model_fingerprint`, time functions included) and
+        ``checkpoint_inputs`` must be those the checkpoint recorded.
+    checkpoint_inputs : dict, optional
+        JSON data describing the caller's further inputs (e.g. the normalised model file), recorded in a
+        checkpoint and compared on resume.
+    keep_in_memory : int, optional
+        Keep only the last ``keep_in_memory`` saved steps in the returned :class:`Result`, >= 1 (runs that
+        stream to a file); None keeps all.
+    output_warning_bytes : float, default 2e9
+        Log a warning before a run whose stored output is estimated above this size (bytes).
+    batched : bool, default True
+        Run a compiled scheme in chunks of up to 256 steps per call of the compiled loop; False: chunks
+        of one step.
+
+    Returns
+    -------
+    Result
+        The saved steps: ``time`` (nt,) (s), ``q`` and ``v`` (nt, n_nodes, 3) in (m, m, rad) and
+        (m/s, m/s, rad/s), ``resultants`` (nt, n_elements, 3) in (N, N, N m), the energy, work and
+        momentum series (J, kg m/s), ``status`` "completed", "failed" (``throw=False``) or "interrupted",
+        and ``info`` (the run's settings and counters: ``wall_time`` and ``compile_time`` (s),
+        ``cutbacks``, ``batched_steps``, Newton iteration counts).
+
+    Raises
+    ------
+    ValueError
+        If ``integrator`` is neither an Integrator nor a known name, ``dt`` is not > 0 (or so small that
+        Δt² underflows), ``t_start`` or ``t_end`` is not finite, ``t_end <= t_start``, ``save_every``,
+        ``checkpoint_every`` or ``keep_in_memory`` is not a valid integer, ``checkpoint_every`` is not a
+        multiple of ``save_every``, a fixed dof has an initial velocity, ``solver`` is not a known name,
+        the model cannot be analysed (no elements, nodes without elements, a dof both fixed and
+        prescribed), or ``resume`` belongs to a different run (the message names what changed).
+    SimulationError
+        With ``throw=True``, if a step still fails after its cut-backs; its ``result`` holds the steps
+        computed up to the last converged one.
+
+    See Also
+    --------
+    make_integrator : A scheme by name with parameters.
+    Result : What the run returns.
+
+    Notes
+    -----
+    Robustness: a failed step is cut back (``step_control``). If it still fails, the sinks are closed with
+    status "failed" and the run raises or returns as ``throw`` says.
 
     Speed: a scheme with a compiled form (:meth:`Integrator.compiled`; every registry scheme's step on a
     banded system of beam elements of order 1–3, springs, point masses and follower loads) runs in the
@@ -254,10 +356,31 @@ def simulate(
     models: about 10 ms of work) per call, the records of saved steps computed there too; callbacks,
     records, checkpoints and stop requests then follow step by step as above. A step that fails in a
     chunk, and the rest of its output interval, take the scheme's :meth:`~Integrator.step` (cut-back,
-    continuation). ``batched=False`` runs chunks of one step. ``Result.info["batched_steps"]`` counts the
-    steps taken in the compiled loop. ``Result.info["wall_time"]`` (s) is the stepping's wall time;
-    preparing the compiled loop before it (its buffers, and the entry kernel compiled or loaded from numba's
-    cache) is ``info["compile_time"]``, and ``info["compiled"]`` says whether it compiled.
+    continuation). ``Result.info["batched_steps"]`` counts the steps taken in the compiled loop.
+    ``Result.info["wall_time"]`` (s) is the stepping's wall time; preparing the compiled loop before it
+    (its buffers, and the entry kernel compiled or loaded from numba's cache) is ``info["compile_time"]``,
+    and ``info["compiled"]`` says whether it compiled.
+
+    Examples
+    --------
+    The flying beam (a free beam thrown by a force and moment pulse) with the energy-decaying scheme:
+
+    >>> import reissner
+    >>> from reissner.model.library import flying_beam
+    >>> result = reissner.simulate(
+    ...     flying_beam(n_elements=4), reissner.EnergyDecaying(alpha=0.1), dt=0.1, t_end=1.0, save_every=5
+    ... )
+    >>> result.status, result.time, result.q.shape
+    ('completed', array([0. , 0.5, 1. ]), (3, 5, 3))
+    >>> result.info["integrator"], result.info["dt"]
+    ('energy-decaying', 0.1)
+
+    Bad input is a named error:
+
+    >>> reissner.simulate(flying_beam(n_elements=4), "energy-decaying", dt=-0.1, t_end=1.0)
+    Traceback (most recent call last):
+        ...
+    ValueError: dt must be > 0, got -0.1
     """
     if isinstance(integrator, str):
         integrator = make_integrator(integrator)

@@ -20,9 +20,33 @@ log = logging.getLogger(__name__)
 
 @dataclass
 class StaticResult:
-    """Converged load steps. lam [ns] load factors (step 0 is the unloaded reference); q [ns, n_nodes, 3];
-    resultants [ns, n_elements, 3] (N, Q, M); newton_iterations [ns]; status "completed", or "interrupted"
-    when ``should_stop`` ended the analysis early."""
+    """The converged load steps of a static analysis.
+
+    :func:`~reissner.solve_static`, :func:`~reissner.solve_displacement_control` and
+    :func:`~reissner.solve_arclength` return one; ns is the number of converged steps, step 0 the
+    unloaded reference state.
+
+    Parameters
+    ----------
+    lam : numpy.ndarray, shape (ns,)
+        Load factor λ of each step (dimensionless; 0 at step 0).
+    q : numpy.ndarray, shape (ns, n_nodes, 3)
+        Nodal (x, y, θ) of each step (m, m, rad).
+    resultants : numpy.ndarray, shape (ns, n_elements, 3)
+        Material stress resultants (N, Q, M) (N, N, N m) of each element at its Gauss point.
+    newton_iterations : numpy.ndarray of int, shape (ns,)
+        Newton iterations (linear solves) of each step; 0 at step 0.
+    info : dict
+        Counters, e.g. ``info["cutbacks"]``; a traced path adds its arc lengths and monitored dof.
+    status : str, default "completed"
+        "completed", or "interrupted" when ``should_stop`` ended the analysis early (a traced path may
+        also report why it stopped).
+
+    Attributes
+    ----------
+    final : numpy.ndarray, shape (n_nodes, 3)
+        The last converged configuration, ``q[-1]``.
+    """
 
     lam: np.ndarray
     q: np.ndarray
@@ -70,14 +94,70 @@ def solve_static(
     on_step: OnStep | None = None,
     should_stop: Callable[[], bool] | None = None,
 ) -> StaticResult:
-    """Load stepping in ``n_steps`` equal increments of λ. The reference load is the sum of the loads and
-    gravity, each load times its time function at ``time`` when given (otherwise time functions are
-    ignored). Prescribed dofs take their values at ``time`` (or 0) and are not scaled by λ.
-    A load step whose Newton iteration fails is halved, up to ``max_cutbacks`` times (logged); if it still
-    fails, the :class:`NewtonFailure` raised carries the converged steps as ``result`` (a StaticResult).
-    ``on_step(step)`` receives every converged step (a :class:`StaticStep`, the reference state first) as it
-    converges (the CLI streams them to ``results.nc``); ``should_stop()`` is polled after each step and a
-    true value ends the analysis there with ``status`` "interrupted"."""
+    """Solve the static equilibrium by load stepping in ``n_steps`` equal increments of λ.
+
+    The reference load is the sum of the loads and gravity, each load times its time function at ``time``
+    when given (otherwise time functions are ignored). Prescribed dofs take their values at ``time`` (or 0)
+    and are not scaled by λ. Each step is solved by Newton's method from the previous one. A load step
+    whose Newton iteration fails is halved, up to ``max_cutbacks`` times (logged as a warning).
+
+    Parameters
+    ----------
+    model : Model
+        The model; its masses and initial velocities are not used.
+    n_steps : int, default 10
+        Number of equal load increments from λ = 0 to λ = 1, >= 1.
+    newton : NewtonOptions, optional
+        Convergence test and iteration limit (default ``NewtonOptions()``).
+    time : float, optional
+        Time (s) at which the loads' time functions and the prescribed motion are evaluated; None ignores
+        the time functions (every load at its full value) and puts the prescribed dofs at their reference.
+    max_cutbacks : int, default 8
+        How many times a failing load increment may be halved, >= 0.
+    solver : {"auto", "banded", "sparse"}, default "auto"
+        Linear solver of the Newton steps.
+    on_step : callable, optional
+        ``on_step(step)`` receives every converged step as a
+        :class:`~reissner.analysis.static.StaticStep`, the reference state first, as it converges
+        (the command line streams them to ``results.nc``).
+    should_stop : callable, optional
+        ``should_stop()`` is polled after each step; a true value ends the analysis there with status
+        "interrupted".
+
+    Returns
+    -------
+    StaticResult
+        The converged steps, ns = n_steps + 1 (more after cut-backs): ``lam`` (ns,), ``q``
+        (ns, n_nodes, 3) in (m, m, rad), ``resultants`` (ns, n_elements, 3) in (N, N, N m).
+
+    Raises
+    ------
+    ValueError
+        If ``n_steps`` or ``max_cutbacks`` is not a non-negative integer (``n_steps`` >= 1), ``time`` is
+        not finite, ``solver`` is not a known name, or the model cannot be analysed (no elements, nodes
+        without elements, a dof both fixed and prescribed).
+    NewtonFailure
+        If a load step still fails after ``max_cutbacks`` halvings; its ``result`` attribute holds the
+        steps that converged (a :class:`StaticResult`).
+
+    See Also
+    --------
+    solve_displacement_control, solve_arclength : Paths past limit points.
+
+    Examples
+    --------
+    Mattiasson's cantilever under a tip load with PL²/EI = 1 (tip deflection 0.3017 L):
+
+    >>> import reissner
+    >>> from reissner.model.library import tip_loaded_cantilever
+    >>> static = reissner.solve_static(tip_loaded_cantilever(n_elements=8), n_steps=4)
+    >>> static.status, static.lam
+    ('completed', array([0.  , 0.25, 0.5 , 0.75, 1.  ]))
+    >>> static.q.shape
+    (5, 9, 3)
+    >>> round(float(-static.final[-1, 1]), 3)
+    0.301
+    """
     check_int("n_steps", n_steps, minimum=1)
     check_int("max_cutbacks", max_cutbacks, minimum=0)
     if time is not None:

@@ -18,12 +18,37 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class NewtonOptions:
-    """Convergence test: ``‖R‖∞ ≤ max(rtol · F, R_floor)`` where F is the force scale of the step (the
-    largest of the inertial, internal and external force norms that make up R) and R_floor the residual's
-    round-off level for the model (``Assembly.force_floor``); or a correction ``‖δx‖∞ ≤ xtol · ℓ`` (ℓ the
-    model's length scale) at a residual already within 1e3 times that target. ``continuation``: when
-    Newton fails on a time step, solve the same step by continuation in the step length
-    (:mod:`reissner.solvers.continuation`) before giving up."""
+    """Newton options: the convergence test, the iteration limit and the continuation fallback.
+
+    A Newton iteration has converged when ``‖R‖∞ ≤ max(rtol · F, R_floor)``, F the force scale of the
+    step (the largest of the inertial, internal and external force norms that make up R, N) and R_floor
+    the residual's round-off level for the model (``Assembly.force_floor``, N); or when a correction
+    ``‖δx‖∞ ≤ xtol · ℓ`` (ℓ the model's length scale, m) comes at a residual already within 1e3 times
+    that target.
+
+    Parameters
+    ----------
+    rtol : float, default 1e-10
+        Residual tolerance relative to the force scale (dimensionless), 0 < rtol < 1.
+    xtol : float, default 1e-13
+        Correction tolerance relative to the model's length scale (dimensionless), > 0.
+    max_iterations : int, default 25
+        Newton iterations (linear solves) per solve, >= 1.
+    continuation : bool, default True
+        When Newton fails on a time step, solve the same step by continuation in the step length
+        (:mod:`reissner.solvers.continuation`) before giving up.
+
+    Raises
+    ------
+    ValueError
+        If ``rtol`` is not in (0, 1), ``xtol`` is not > 0, or ``max_iterations`` is not an integer >= 1.
+
+    Examples
+    --------
+    >>> from reissner import NewtonOptions
+    >>> NewtonOptions(rtol=1e-8, max_iterations=40)
+    NewtonOptions(rtol=1e-08, xtol=1e-13, max_iterations=40, continuation=True)
+    """
 
     rtol: float = 1e-10
     xtol: float = 1e-13
@@ -53,7 +78,23 @@ class NewtonInfo:
 
 
 class NewtonFailure(RuntimeError):
-    """Newton did not converge: carries the :class:`NewtonInfo` with the residual history."""
+    """Newton's method did not converge; a subclass of RuntimeError.
+
+    Raised by the static analyses (:func:`reissner.solve_static` and the path followers, carrying the
+    steps that converged as ``result``) and by a time step that cannot be solved.
+
+    Parameters
+    ----------
+    message : str
+        What did not converge and why.
+    info : reissner.solvers.newton.NewtonInfo
+        The iteration count, the residual history ‖R‖∞ (N) and the force scale (N).
+
+    Attributes
+    ----------
+    info : reissner.solvers.newton.NewtonInfo
+        As given.
+    """
 
     def __init__(self, message: str, info: NewtonInfo):
         super().__init__(message)
