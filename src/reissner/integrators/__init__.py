@@ -64,10 +64,46 @@ def _takes(cls: type[Integrator]) -> str:
 
 
 def make_integrator(name: str, **params) -> Integrator:
-    """Build an integrator by its registry name from the parameters its class declares (``PARAMETERS``,
-    or ``RHO_INF`` instead of them through ``from_rho_inf``; the table in ``docs/schemes.md``). Unused
-    parameters (None) are ignored. An unknown parameter, a value out of its range or ``rho_inf`` together
-    with the others is a ValueError that names the parameter, the value and what is allowed."""
+    """Build an integrator by its registry name from the parameters its class declares.
+
+    The parameters are those of the class's ``PARAMETERS``, or ``RHO_INF`` instead of them through
+    ``from_rho_inf`` (the table in ``docs/schemes.md``). Unused parameters (None) are ignored.
+
+    Parameters
+    ----------
+    name : str
+        A registry name (:data:`reissner.INTEGRATORS`): "energy-conserving", "energy-decaying",
+        "energy-decaying-2", "energy-momentum", "midpoint", "trapezoidal", "newmark", "hht",
+        "generalized-alpha" or "gams-viscous".
+    **params : float or None
+        The scheme's parameters by name (dimensionless), e.g. ``alpha=0.1, beta=0.1`` or
+        ``rho_inf=0.8``; None values are ignored.
+
+    Returns
+    -------
+    Integrator
+        The scheme.
+
+    Raises
+    ------
+    ValueError
+        If ``name`` is not a registry name (with the closest name as a hint), a parameter is not one of
+        the scheme's, a value is out of its range, or ``rho_inf`` is given together with the others; the
+        message names the parameter, the value and what is allowed.
+
+    Examples
+    --------
+    >>> import reissner
+    >>> reissner.make_integrator("energy-decaying", rho_inf=0.5)
+    EnergyDecaying(alpha=0.16666666666666666, beta=0.16666666666666666)
+    >>> reissner.make_integrator("hht", hht_alpha=-0.1).parameters
+    {'hht_alpha': -0.1}
+    >>> try:
+    ...     reissner.make_integrator("newmark", betta=0.3)
+    ... except ValueError as error:
+    ...     print(str(error).split("?")[0] + "?")
+    betta is not a parameter of integrator 'newmark', got 0.3; did you mean 'beta'?
+    """
     if name not in INTEGRATORS:
         close = difflib.get_close_matches(str(name), INTEGRATORS, n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""

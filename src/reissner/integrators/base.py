@@ -127,16 +127,30 @@ class StepInfo:
 
 
 class Integrator(ABC):
-    """Base class. Subclasses set ``name`` (the CLI/model-file name), declare their parameters in their
-    own class body (``PARAMETERS``, and ``RHO_INF`` where ``from_rho_inf`` is the alternative; every scheme
-    of :data:`reissner.INTEGRATORS` declares ``PARAMETERS``, () for none) and implement :meth:`step`.
+    """Base class of the time integrators.
+
+    Subclasses set ``name`` (the CLI/model-file name), declare their parameters in their own class body
+    (``PARAMETERS``, and ``RHO_INF`` where ``from_rho_inf`` is the alternative; every scheme of
+    :data:`reissner.INTEGRATORS` declares ``PARAMETERS``, () for none) and implement :meth:`step`.
 
     A scheme with a compiled form declares, in its own class body, ``kernel`` (its chunk entry kernel:
     :func:`reissner.solvers.driver.drive` over its predict, evaluate and finish kernels) and
     ``load_fractions`` (its load times t_n + f Δt), and returns its parameter vector from
     :meth:`kernel_parameters`; :func:`reissner.simulate` then runs it in the compiled loop. A subclass
     that does not declare ``kernel`` itself (one that changes the physics of :meth:`step`) runs
-    :meth:`step`."""
+    :meth:`step`.
+
+    Attributes
+    ----------
+    name : str
+        The registry name, e.g. "energy-decaying".
+    PARAMETERS : tuple of Parameter
+        The scheme's parameters: the keywords of its constructor, each an attribute of the same name.
+    RHO_INF : Parameter or None
+        The high-frequency spectral radius, given instead of ``PARAMETERS`` (``cls.from_rho_inf``).
+    parameters : dict
+        The declared parameters and their values, as plain data.
+    """
 
     name: ClassVar[str] = ""
     kernel: ClassVar[object] = None

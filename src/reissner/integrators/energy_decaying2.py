@@ -315,6 +315,18 @@ class EnergyDecaying2(Integrator):
     (kernels at the top of this module), P1 (flying beam, Δt = 0.01, rtol 1e-10), CPU time per step on the
     2-core development machine under load: 57–61 µs at 10 elements (EC 21–24 µs, 2.5–2.8×) and 6.1–6.3 ms
     at 1 000 elements (EC 1.7–1.8 ms, 3.5–3.7×).
+
+    Parameters
+    ----------
+    alpha : float, default 0.05
+        Stress dissipation α on δS (dimensionless), >= 0.
+    beta : float, default 0.05
+        Velocity dissipation β on ε (dimensionless), >= 0.
+
+    Raises
+    ------
+    ValueError
+        If ``alpha`` or ``beta`` is not a finite number >= 0.
     """
 
     name = "energy-decaying-2"
@@ -338,7 +350,23 @@ class EnergyDecaying2(Integrator):
 
     @classmethod
     def from_rho_inf(cls, rho_inf: float) -> EnergyDecaying2:
-        """α = β = (1 − ρ∞)/(8(1 + ρ∞)) for a chosen high-frequency spectral radius 0 ≤ ρ∞ ≤ 1."""
+        """The scheme with α = β = (1 − ρ∞)/(8(1 + ρ∞)).
+
+        Parameters
+        ----------
+        rho_inf : float
+            The high-frequency spectral radius ρ∞, in [0, 1].
+
+        Returns
+        -------
+        EnergyDecaying2
+            The scheme whose high-frequency spectral radius is ``rho_inf``.
+
+        Raises
+        ------
+        ValueError
+            If ``rho_inf`` is not a finite number in [0, 1].
+        """
         rho_inf = check_parameter(EnergyDecaying2.RHO_INF, rho_inf)
         a = (1.0 - rho_inf) / (8.0 * (1.0 + rho_inf))
         return cls(alpha=a, beta=a)

@@ -29,12 +29,21 @@ __all__ = ["GamsViscous"]
 
 
 class GamsViscous(EnergyDecaying):
-    """EC plus a viscous stress η C ΔΓ/Δt (and η EI Δκ/Δt) with η = c·Δt — a reconstruction of Gams, Planinc
-    & Saje (2007), not their published formula (module docstring).
+    """EC plus a viscous stress η C ΔΓ/Δt (and η EI Δκ/Δt) with η = c·Δt.
 
-    ``c`` ≥ 0 (dimensionless): viscosity time constant per step; c = 0 is the energy-conserving scheme.
+    A reconstruction of Gams, Planinc & Saje (2007), not their published formula (module docstring).
     Exactly :class:`EnergyDecaying` with α = c, β = 0 (it reuses its force, tangent, mid-point load and
     dissipation ``dissipation_alpha`` (J)); ``rho_inf`` is 1 for every c.
+
+    Parameters
+    ----------
+    c : float, default 0.05
+        Viscosity time constant per step (dimensionless), >= 0; c = 0 is the energy-conserving scheme.
+
+    Raises
+    ------
+    ValueError
+        If ``c`` is not a finite number >= 0.
     """
 
     name = "gams-viscous"

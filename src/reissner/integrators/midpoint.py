@@ -319,6 +319,30 @@ class EnergyDecaying(TwoPointScheme):
     ``Δq = Δt (v_m + β Δv)``; loads at t_{n+½}. Exactly:
     ``E_{n+1} − E_n = f_ext·Δq − α ∫(ΔΓᵀCΔΓ + EIΔκ²) − β ΔvᵀMΔv``. High-frequency limit of the spectral
     radius ``ρ∞ = max(|1−2α|/(1+2α), |1−2β|/(1+2β))``; first order in time unless α = β = 0.
+
+    Parameters
+    ----------
+    alpha : float, default 0.05
+        Stress dissipation α (dimensionless), >= 0.
+    beta : float, default 0.05
+        Velocity dissipation β (dimensionless), >= 0.
+
+    Raises
+    ------
+    ValueError
+        If ``alpha`` or ``beta`` is not a finite number >= 0.
+
+    See Also
+    --------
+    EnergyDecaying.from_rho_inf : The scheme with α = β from a chosen high-frequency spectral radius.
+
+    Examples
+    --------
+    >>> from reissner import EnergyDecaying
+    >>> EnergyDecaying(alpha=0.1, beta=0.1).rho_inf
+    0.6666666666666667
+    >>> EnergyDecaying.from_rho_inf(0.5).parameters
+    {'alpha': 0.16666666666666666, 'beta': 0.16666666666666666}
     """
 
     name = "energy-decaying"
@@ -342,7 +366,23 @@ class EnergyDecaying(TwoPointScheme):
 
     @classmethod
     def from_rho_inf(cls, rho_inf: float) -> EnergyDecaying:
-        """α = β = (1 − ρ∞)/(2(1 + ρ∞)), for 0 ≤ ρ∞ ≤ 1."""
+        """The scheme with α = β = (1 − ρ∞)/(2(1 + ρ∞)).
+
+        Parameters
+        ----------
+        rho_inf : float
+            The high-frequency spectral radius ρ∞, in [0, 1].
+
+        Returns
+        -------
+        EnergyDecaying
+            The scheme whose :attr:`rho_inf` is ``rho_inf``.
+
+        Raises
+        ------
+        ValueError
+            If ``rho_inf`` is not a finite number in [0, 1].
+        """
         rho_inf = check_parameter(EnergyDecaying.RHO_INF, rho_inf)
         a = (1.0 - rho_inf) / (2.0 * (1.0 + rho_inf))
         return cls(alpha=a, beta=a)
@@ -368,10 +408,11 @@ class EnergyDecaying(TwoPointScheme):
 
 
 class EnergyConserving(EnergyDecaying):
-    """Energy-conserving mid-point scheme (docs/theory.md §3): ED with α = β = 0.
+    """Energy-conserving mid-point scheme (docs/theory.md §3): :class:`EnergyDecaying` with α = β = 0.
 
     Total energy is conserved to the Newton tolerance when no load acts (``ΔE = f_ext(t_{n+½})·Δq``);
-    linear momentum exactly; angular momentum only to O(Δθ²) (see docs/theory.md §3). Second order.
+    linear momentum exactly; angular momentum only to O(Δθ²) (see docs/theory.md §3). Second order. It
+    takes no parameters.
     """
 
     name = "energy-conserving"
@@ -388,7 +429,7 @@ class Midpoint(TwoPointScheme):
     """Plain implicit mid-point rule: ``M Δv/Δt + f_int(q_m) = f_ext(t_{n+½})``, ``Δq = Δt v_m``.
 
     Conserves linear and angular momentum exactly; energy is not conserved for the nonlinear beam (the
-    reported balance residual is its energy error). Second order.
+    reported balance residual is its energy error). Second order. It takes no parameters.
     """
 
     name = "midpoint"
@@ -408,9 +449,12 @@ class Midpoint(TwoPointScheme):
 
 
 class Trapezoidal(TwoPointScheme):
-    """Trapezoidal rule (Newmark β = ¼, γ = ½): ``M Δv/Δt + ½(f_int(q_n) + f_int(q_{n+1})) =
-    ½(f_ext(t_n) + f_ext(t_{n+1}))``, ``Δq = Δt v_m``. No energy identity for the nonlinear beam (the
-    reported balance residual is its energy error); second order."""
+    """Trapezoidal rule (Newmark β = ¼, γ = ½), with the internal and external forces averaged.
+
+    ``M Δv/Δt + ½(f_int(q_n) + f_int(q_{n+1})) = ½(f_ext(t_n) + f_ext(t_{n+1}))``, ``Δq = Δt v_m``.
+    No energy identity for the nonlinear beam (the reported balance residual is its energy error); second
+    order. It takes no parameters.
+    """
 
     name = "trapezoidal"
     kernel = chunk_trapezoidal

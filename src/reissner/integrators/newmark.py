@@ -491,6 +491,18 @@ class Newmark(NewmarkFamily):
     Unconditionally stable for the linear oscillator when 2β ≥ γ ≥ ½; second order only for γ = ½ (the
     default β = ¼, γ = ½ is the trapezoidal rule, ρ∞ = 1). ``rho_inf`` is the closed-form high-frequency
     spectral radius. No energy identity: the reported balance residual is the energy error.
+
+    Parameters
+    ----------
+    beta : float, default 0.25
+        Newmark β (dimensionless), > 0.
+    gamma : float, default 0.5
+        Newmark γ (dimensionless), >= 0.
+
+    Raises
+    ------
+    ValueError
+        If ``beta`` is not a finite number > 0 or ``gamma`` not a finite number >= 0.
     """
 
     name = "newmark"
@@ -512,12 +524,25 @@ class Newmark(NewmarkFamily):
 
 
 class HHT(NewmarkFamily):
-    """Hilber–Hughes–Taylor α-method: ``M a_{n+1} + (1 + α) f_int(q_{n+1}) − α f_int(q_n) =
-    (1 + α) f_ext(t_{n+1}) − α f_ext(t_n)`` with γ = ½ − α, β = (1 − α)²/4, α ∈ [−⅓, 0].
+    """Hilber–Hughes–Taylor α-method, with γ = ½ − α, β = (1 − α)²/4, α ∈ [−⅓, 0].
 
-    Give either ``hht_alpha`` (α above; named apart from the α of the energy-decaying schemes) or
-    ``rho_inf`` ∈ [½, 1] (ρ∞ = (1 + α)/(1 − α)); the default is α = −0.05. Second order; α = 0 is the
-    trapezoidal rule. No energy identity: the reported balance residual is the energy error.
+    ``M a_{n+1} + (1 + α) f_int(q_{n+1}) − α f_int(q_n) = (1 + α) f_ext(t_{n+1}) − α f_ext(t_n)``.
+    Second order; α = 0 is the trapezoidal rule. No energy identity: the reported balance residual is the
+    energy error.
+
+    Parameters
+    ----------
+    hht_alpha : float, optional
+        HHT α_H (dimensionless), in [−1/3, 0]; named apart from the α of the energy-decaying schemes.
+        Default −0.05 when neither it nor ``rho_inf`` is given.
+    rho_inf : float, optional
+        The high-frequency spectral radius ρ∞ = (1 + α_H)/(1 − α_H) (dimensionless), in [0.5, 1], instead of
+        ``hht_alpha``.
+
+    Raises
+    ------
+    ValueError
+        If both ``hht_alpha`` and ``rho_inf`` are given, or either is out of its range.
     """
 
     name = "hht"
@@ -546,7 +571,23 @@ class HHT(NewmarkFamily):
 
     @classmethod
     def from_rho_inf(cls, rho_inf: float) -> HHT:
-        """α_H = (ρ∞ − 1)/(ρ∞ + 1) for a chosen high-frequency spectral radius ½ ≤ ρ∞ ≤ 1."""
+        """The scheme with α_H = (ρ∞ − 1)/(ρ∞ + 1).
+
+        Parameters
+        ----------
+        rho_inf : float
+            The high-frequency spectral radius ρ∞, in [0.5, 1].
+
+        Returns
+        -------
+        HHT
+            The scheme whose :attr:`rho_inf` is ``rho_inf``.
+
+        Raises
+        ------
+        ValueError
+            If ``rho_inf`` is not a finite number in [0.5, 1].
+        """
         return cls(rho_inf=rho_inf)
 
     @property
@@ -556,12 +597,21 @@ class HHT(NewmarkFamily):
 
 
 class GeneralizedAlpha(NewmarkFamily):
-    """Generalized-α of Chung & Hulbert (1993) with weights on step n (docs/theory.md §5):
-    ``α_m = (2ρ∞ − 1)/(ρ∞ + 1)``, ``α_f = ρ∞/(ρ∞ + 1)``, ``γ = ½ − α_m + α_f``, ``β = ¼(1 − α_m + α_f)²``.
+    """Generalized-α of Chung & Hulbert (1993) with weights on step n (docs/theory.md §5).
 
-    ``rho_inf`` ∈ [0, 1] is the high-frequency spectral radius (at Ω → ∞ all three eigenvalues of the
-    amplification matrix tend to −ρ∞). Second order for every ρ∞; ρ∞ = 1 is the trapezoidal rule. No
-    energy identity: the reported balance residual is the energy error.
+    ``α_m = (2ρ∞ − 1)/(ρ∞ + 1)``, ``α_f = ρ∞/(ρ∞ + 1)``, ``γ = ½ − α_m + α_f``, ``β = ¼(1 − α_m + α_f)²``.
+    At Ω → ∞ all three eigenvalues of the amplification matrix tend to −ρ∞. Second order for every ρ∞;
+    ρ∞ = 1 is the trapezoidal rule. No energy identity: the reported balance residual is the energy error.
+
+    Parameters
+    ----------
+    rho_inf : float, default 0.8
+        The high-frequency spectral radius ρ∞ (dimensionless), in [0, 1].
+
+    Raises
+    ------
+    ValueError
+        If ``rho_inf`` is not a finite number in [0, 1].
     """
 
     name = "generalized-alpha"
