@@ -52,8 +52,44 @@ def _geometry(xy: np.ndarray, conn: np.ndarray, model=None) -> dict:
 
 
 def result_to_dataset(result, attrs: dict | None = None, model=None):
-    """The :class:`reissner.Result` of a dynamic run as an ``xarray.Dataset`` with the variables, units and
-    global attributes of ``results.nc``; ``attrs`` adds global attributes, ``model`` the member map."""
+    """Convert the :class:`reissner.Result` of a dynamic run to an ``xarray.Dataset``.
+
+    The dataset has the variables, units and global attributes of ``results.nc``
+    (:mod:`reissner.io.results_schema`): dimensions ``time`` (nt), ``node`` (n_nodes), ``element``
+    (n_elements) and, where the model has them, ``support`` and ``hinge``; node variables ``x``, ``y`` (m),
+    ``theta`` (rad), ``vx``, ``vy`` (m/s), ``omega`` (rad/s) of shape (nt, n_nodes); element variables
+    ``N``, ``Q`` (N), ``M`` (N m) of shape (nt, n_elements); the per-step scalars of shape (nt,); the
+    reference geometry ``x0``, ``y0`` (m) and ``connectivity`` (n_elements, 2). Needs the ``io`` extra.
+
+    Parameters
+    ----------
+    result : reissner.Result
+        The results of :func:`reissner.simulate`.
+    attrs : dict, optional
+        Further global attributes.
+    model : reissner.Model, optional
+        The model, whose members add the element-to-member map ``element_member``.
+
+    Returns
+    -------
+    xarray.Dataset
+        The results, in memory.
+
+    Raises
+    ------
+    ModuleNotFoundError
+        If xarray is not installed; the message names the extra that installs it.
+
+    Examples
+    --------
+    >>> import reissner
+    >>> from reissner.io import result_to_dataset
+    >>> from reissner.model.library import flying_beam
+    >>> model = flying_beam(n_elements=4)
+    >>> ds = result_to_dataset(reissner.simulate(model, "energy-conserving", dt=0.1, t_end=0.5), model=model)
+    >>> ds["x"].dims, ds["x"].attrs["units"], ds["M"].shape
+    (('time', 'node'), 'm', (6, 4))
+    """
     xr = optional_import("xarray", "xarray datasets")
 
     info = result.info
@@ -175,8 +211,44 @@ def open_results(path: str | Path):
     (its ``n_records`` attribute, :func:`reissner.io.netcdf.file_state`) are read: records after them (a
     run killed while writing, a resume under way) are dropped with a warning. A file of a run that is still
     running, or that was killed (``status`` still "running" and no live writer holds the directory's lock),
-    is read up to its last synced record, with a warning. :class:`ResultsFileError` for a truncated file
-    (shorter than its valid records need) or one that claims more valid records than it stores.
+    is read up to its last synced record, with a warning. Needs the ``io`` extra.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A results directory (holding ``results.nc``) or a results file.
+
+    Returns
+    -------
+    xarray.Dataset
+        The results with the variables and units of ``results.nc`` (see :func:`result_to_dataset`; a
+        static run has the dimension ``step`` and the coordinate ``load_factor`` instead of ``time``),
+        loaded into memory, the file closed.
+
+    Raises
+    ------
+    ResultsFileError
+        If the path holds no results file, the file cannot be read or is not netCDF, is not a reissner
+        results file (no ``schema`` attribute), is truncated (shorter than its valid records need), or
+        claims more valid records than it stores.
+    ModuleNotFoundError
+        If xarray is not installed; the message names the extra that installs it.
+
+    Examples
+    --------
+    A run streamed to ``results.nc`` by :class:`reissner.io.NetCDFWriter`, read back:
+
+    >>> import pathlib, tempfile
+    >>> import reissner
+    >>> from reissner.io import NetCDFWriter, open_results
+    >>> from reissner.model.library import flying_beam
+    >>> out = pathlib.Path(tempfile.mkdtemp())
+    >>> model = flying_beam(n_elements=4)
+    >>> sink = NetCDFWriter(out / "results.nc", model=model)
+    >>> result = reissner.simulate(model, "energy-conserving", dt=0.1, t_end=0.5, sinks=[sink])
+    >>> ds = open_results(out)
+    >>> ds.attrs["status"], ds.sizes["time"], ds["theta"].attrs["units"]
+    ('completed', 6, 'rad')
     """
     xr = optional_import("xarray", "xarray datasets")
 

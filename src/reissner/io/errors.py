@@ -42,8 +42,29 @@ def optional_import(module: str, what: str):
 class ModelFileError(ValueError):
     """A model file that cannot be read, parsed, validated or built.
 
-    ``source`` is the file name (or ``"<string>"``); ``issues`` a list of ``(key_path, message)`` pairs, e.g.
-    ``("members[2].section.EA", "must be > 0, got -1.0")``; ``str(error)`` is the text the CLI prints.
+    A subclass of ValueError; ``str(error)`` is the text the command line prints: one line per issue,
+    each prefixed by its key path.
+
+    Parameters
+    ----------
+    source : str
+        The file name, or ``"<string>"`` for parsed text.
+    issues : list of tuple of (str, str)
+        ``(key_path, message)`` pairs, e.g. ``("members[2].section.EA", "must be > 0, got -1.0")``; an
+        empty key path for an issue of the whole file.
+
+    Attributes
+    ----------
+    source : str
+        As given.
+    issues : list of tuple of (str, str)
+        As given.
+
+    Examples
+    --------
+    >>> from reissner.io import ModelFileError
+    >>> print(ModelFileError("beam.toml", [("sections.beam.EA", "must be > 0, got -1.0")]))
+    beam.toml: sections.beam.EA must be > 0, got -1.0
     """
 
     def __init__(self, source: str, issues: list[tuple[str, str]]):
@@ -69,4 +90,8 @@ def _line(path: str, message: str) -> str:
 
 
 class ResultsFileError(ValueError):
-    """A results directory or file that is missing or not a reissner results file."""
+    """A results directory or file that is missing or not a reissner results file.
+
+    A subclass of ValueError, raised by the readers (:func:`open_results`) with a message naming the
+    path and what is wrong.
+    """

@@ -21,8 +21,48 @@ log = logging.getLogger(__name__)
 
 
 def export_vtk(ds, out_dir: str | Path, *, every: int = 1, name: str = "results") -> Path:
-    """Write ``out_dir/name.pvd`` and ``out_dir/vtk/name_NNNNNN.vtu`` for every ``every``-th stored step
-    (and the last) of the results dataset ``ds``; returns the ``.pvd`` path."""
+    """Write a results dataset as a VTK time series for ParaView.
+
+    One ``out_dir/vtk/name_NNNNNN.vtu`` per written step (NNNNNN the stored step index) and the
+    collection ``out_dir/name.pvd``. Each ``.vtu`` holds the centre line in its reference configuration
+    (z = 0) with point fields ``displacement`` (m, 3 components), ``velocity`` (m/s, 3 components),
+    ``theta`` (rad) and ``omega`` (rad/s), and cell fields ``N``, ``Q`` (N) and ``M`` (N m). A static
+    dataset uses the load factor as the time value. Needs the ``io`` extra (meshio).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Results with the variables of ``results.nc`` (:func:`open_results`, :func:`result_to_dataset`).
+    out_dir : str or pathlib.Path
+        Folder to write into; created if missing.
+    every : int, default 1
+        Write every ``every``-th stored step (and the last), >= 1.
+    name : str, default "results"
+        Base name of the files.
+
+    Returns
+    -------
+    pathlib.Path
+        The path of the ``.pvd`` collection.
+
+    Raises
+    ------
+    ValueError
+        If ``every`` is < 1.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> import reissner
+    >>> from reissner.io import export_vtk, result_to_dataset
+    >>> from reissner.model.library import flying_beam
+    >>> ds = result_to_dataset(reissner.simulate(flying_beam(4), "energy-conserving", dt=0.1, t_end=0.5))
+    >>> out = pathlib.Path(tempfile.mkdtemp())
+    >>> export_vtk(ds, out, every=2).name
+    'results.pvd'
+    >>> sorted(p.name for p in (out / "vtk").iterdir())
+    ['results_000000.vtu', 'results_000002.vtu', 'results_000004.vtu', 'results_000005.vtu']
+    """
     import meshio
 
     if int(every) < 1:
