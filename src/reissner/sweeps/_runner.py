@@ -38,9 +38,28 @@ DONE_STATUSES = ("completed", "failed")
 
 @dataclass
 class SweepRun:
-    """What :func:`run_sweep` returns: the ``table`` (pandas DataFrame, one row per case), the ``paths``
-    written, the ``records`` by case id, how many cases were ``run`` and ``skipped``, the ``wall_time`` (s)
-    of the whole sweep and ``n_workers`` (0: run in this process)."""
+    """What :func:`run_sweep` returns: the table of the cases and what was written.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        One row per case: its id, label, role and series, the varied parameters, status, message,
+        wall time (s), step counts and the metrics.
+    paths : list of pathlib.Path
+        The table files and figures written (empty with ``write=False``).
+    records : dict of str to dict
+        The record of each case (what ``OUT/cases/<id>.json`` holds), by case id.
+    run : int
+        Cases run by this call.
+    skipped : int
+        Cases found done in ``out`` and not run again.
+    wall_time : float
+        Wall time of the whole sweep (s).
+    n_workers : int
+        Dask workers used; 0: the cases ran in this process.
+    counts : dict of str to int, optional
+        Cases by status: "completed", "failed", "error".
+    """
 
     table: Any
     paths: list[Path]
@@ -120,13 +139,62 @@ def run_sweep(
 ) -> SweepRun:
     """Run the cases of ``sweep`` not yet done in ``out`` and write the table, netCDF and figures.
 
-    Where the cases run: ``client`` (a :class:`dask.distributed.Client`), else ``scheduler`` (the address of
-    a running scheduler, ``tcp://host:8786``), else a new :class:`dask.distributed.LocalCluster` of
-    ``n_workers`` single-threaded worker processes (default: one per core), closed at the end;
-    ``serial=True`` runs them one after another in this process, without dask. ``progress(done, total,
-    record)`` is called as each case finishes (skipped cases first). ``write=False`` skips the table files and
-    figures (the records are always written). ``on_cluster(scheduler address, dashboard URL or None)`` is
-    called once the cluster is up (the dashboard needs bokeh).
+    Each case is a dask task (or, with ``serial=True``, a call in this process); its record is written to
+    ``out/cases/<id>.json`` as it finishes, and a case whose record is already there is skipped. A case
+    that fails is recorded with its status and message, and the sweep goes on.
+
+    Parameters
+    ----------
+    sweep : Sweep
+        The sweep (:func:`load_sweep`, :func:`parse_sweep`).
+    out : str or pathlib.Path
+        Output folder; created if missing.
+    client : dask.distributed.Client, optional
+        Run the cases on this client.
+    scheduler : str, optional
+        Without ``client``: the address of a running scheduler, e.g. ``"tcp://host:8786"``.
+    n_workers : int, optional
+        Without ``client`` and ``scheduler``: a new ``LocalCluster`` of this many single-threaded worker
+        processes (default: one per core), closed at the end.
+    serial : bool, default False
+        Run the cases one after another in this process, without dask.
+    progress : callable, optional
+        ``progress(done, total, record)`` is called as each case finishes (skipped cases first).
+    write : bool, default True
+        Write the table files and figures; False skips them (the records are always written).
+    on_cluster : callable, optional
+        ``on_cluster(scheduler_address, dashboard_url)`` is called once the cluster is up (the URL is
+        None without bokeh).
+
+    Returns
+    -------
+    SweepRun
+        The table (one row per case), the paths written, the records, the counts and the wall time (s).
+
+    Raises
+    ------
+    ImportError
+        If the cases are to run on dask and dask.distributed is not installed (the ``sweep`` extra).
+
+    Examples
+    --------
+    Two values of the energy-decaying scheme's α on a small flying beam, in this process:
+
+    >>> import pathlib, tempfile
+    >>> from reissner.sweeps import parse_sweep, run_sweep
+    >>> sweep = parse_sweep('''
+    ... [base]
+    ... library = "flying_beam"
+    ... arguments = { n_elements = 4 }
+    ... analysis = { integrator = "energy-decaying", dt = 0.1, t_end = 0.5 }
+    ... [grid]
+    ... "analysis.alpha" = [0.0, 0.2]
+    ... ''')
+    >>> run = run_sweep(sweep, pathlib.Path(tempfile.mkdtemp()), serial=True, write=False)
+    >>> run.run, run.skipped, run.n_workers
+    (2, 0, 0)
+    >>> run.table[["analysis.alpha", "status"]].to_dict("list")
+    {'analysis.alpha': [0.0, 0.2], 'status': ['completed', 'completed']}
     """
     from reissner.sweeps._outputs import build_table, write_outputs
 

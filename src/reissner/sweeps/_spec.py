@@ -56,9 +56,16 @@ _CARRIER = {"members": [{"start": [0.0, 0.0], "end": [1.0, 0.0], "n_elements": 1
 
 
 class SweepFileError(ModelFileError):
-    """A sweep file that cannot be read or validated: ``source`` is the file, ``issues`` a list of
-    ``(key_path, message)`` pairs in the sweep file's terms, e.g.
-    ``('grid."analysis.alpah"', "unknown key path analysis.alpah (value 0.1): ...")``."""
+    """A sweep file that cannot be read or validated; a :class:`~reissner.io.ModelFileError`.
+
+    Parameters
+    ----------
+    source : str
+        The sweep file, or ``"<string>"`` for parsed text.
+    issues : list of tuple of (str, str)
+        ``(key_path, message)`` pairs in the sweep file's terms, e.g.
+        ``('grid."analysis.alpah"', "unknown key path analysis.alpah (value 0.1): ...")``.
+    """
 
 
 @dataclass(frozen=True)
@@ -104,9 +111,40 @@ class BaseSpec:
 
 @dataclass(frozen=True)
 class Sweep:
-    """A validated sweep file: ``cases`` in order, the optional ``reference`` case, the ``metrics`` and
-    ``plot`` tables, ``keep_results``, ``parameters`` (the key paths, in file order), ``varied`` (those that
-    take more than one value), ``source`` (the file) and ``spec`` (the validated schema object)."""
+    """A validated sweep file: the cases to run, the metrics to collect and the figures to draw.
+
+    :func:`load_sweep` and :func:`parse_sweep` build it; :func:`run_sweep` runs it.
+
+    Parameters
+    ----------
+    name : str
+        The sweep's name (default: the file stem).
+    source : str
+        The sweep file.
+    base : reissner.sweeps._spec.BaseSpec
+        The base model, resolved: a model file or a builder of :mod:`reissner.model.library`.
+    cases : list of Case
+        The cases in order: the product of the ``[[cases]]`` list, the ``[grid]`` and the ``[samples]``.
+    reference : Case or None
+        The reference case of the displacement errors, if the metrics name one.
+    parameters : list of str
+        The key paths that cases set, in file order.
+    varied : list of str
+        Those of ``parameters`` that take more than one value.
+    metrics : reissner.sweeps._schema.Metrics
+        The ``[metrics]`` table.
+    plot : reissner.sweeps._schema.Plot
+        The ``[plot]`` table.
+    keep_results : bool
+        Also write each case's full results (``OUT/cases/<id>.nc``).
+    spec : reissner.sweeps._schema.SweepSpec
+        The validated schema object.
+
+    Attributes
+    ----------
+    all_cases : list of Case
+        The cases and, first, the reference case if there is one.
+    """
 
     name: str
     source: str
@@ -281,9 +319,27 @@ def _check_arguments(name: str, builder, arguments: dict) -> None:
 
 # =========================================================================================== read a file
 def load_sweep(path: str | Path) -> Sweep:
-    """Read and validate the sweep file at ``path``: its schema, every key path against the base model and
-    every value (each grid value alone, each listed case, the bounds of each sampled range). Raises
-    :class:`SweepFileError` naming the file, the key path, the value and what is allowed."""
+    """Read and validate a sweep file.
+
+    Validates its schema, every key path against the base model and every value (each grid value alone,
+    each listed case, the bounds of each sampled range); the format is in ``docs/sweeps.md``.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The sweep file (TOML); a base model file it names is found relative to it.
+
+    Returns
+    -------
+    Sweep
+        The validated sweep.
+
+    Raises
+    ------
+    SweepFileError
+        If the file cannot be read, is not valid TOML, or fails validation; the error names the file, the
+        key path, the value and what is allowed.
+    """
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -297,7 +353,48 @@ def load_sweep(path: str | Path) -> Sweep:
 def parse_sweep(
     text: str, *, source: str = "<string>", folder: str | Path = ".", default_name: str = "sweep"
 ) -> Sweep:
-    """Like :func:`load_sweep`, from the TOML ``text``; a base model file is found relative to ``folder``."""
+    """Parse and validate sweep text; like :func:`load_sweep`, from a string.
+
+    Parameters
+    ----------
+    text : str
+        The TOML text of a sweep file.
+    source : str, optional
+        The name of the text in error messages; default ``"<string>"``.
+    folder : str or pathlib.Path, default "."
+        The folder a base model file is found relative to.
+    default_name : str, default "sweep"
+        The sweep's name when the text gives none.
+
+    Returns
+    -------
+    Sweep
+        The validated sweep.
+
+    Raises
+    ------
+    SweepFileError
+        If the text is not valid TOML or fails validation.
+
+    Examples
+    --------
+    >>> from reissner.sweeps import SweepFileError, parse_sweep
+    >>> text = '''
+    ... [base]
+    ... library = "flying_beam"
+    ... arguments = { n_elements = 4 }
+    ... analysis = { integrator = "energy-decaying", dt = 0.1, t_end = 0.5 }
+    ... [grid]
+    ... "analysis.alpha" = [0.0, 0.2]
+    ... '''
+    >>> [case.label for case in parse_sweep(text).cases]
+    ['alpha=0', 'alpha=0.2']
+    >>> try:
+    ...     parse_sweep(text.replace("[0.0, 0.2]", "[0.0, -0.2]"))
+    ... except SweepFileError as error:
+    ...     print(error)
+    <string>: grid."analysis.alpha": analysis.alpha must be >= 0, got -0.2
+    """
     from reissner.io.modelfile import format_error
 
     try:
