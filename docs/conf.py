@@ -2,8 +2,9 @@
 
 Build it with ``sphinx-build -W -b html docs docs/_build/html`` after ``pip install ".[docs]"``. The pages are
 the Markdown files of this folder (myst-parser); the API reference is generated from the docstrings
-(autodoc/autosummary, numpydoc sections through napoleon); the gallery runs ``examples/gallery/plot_*.py``
-(sphinx-gallery; ``-D sphinx_gallery_conf.plot_gallery=0`` builds it without running them).
+(autodoc/autosummary, their numpydoc sections rendered by the numpydoc extension); the gallery runs
+``examples/gallery/plot_*.py`` (sphinx-gallery; ``-D sphinx_gallery_conf.plot_gallery=0`` builds it without
+running them).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ extensions = [
     "myst_parser",
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
-    "sphinx.ext.napoleon",
+    "numpydoc",
     "sphinx.ext.mathjax",
     "sphinx_gallery.gen_gallery",
 ]
@@ -42,15 +43,15 @@ exclude_patterns = ["_build", "figures/*.md", "Thumbs.db", ".DS_Store"]
 myst_enable_extensions = ["colon_fence", "deflist"]
 myst_heading_anchors = 4
 
-# The API reference: one page per public object, numpydoc sections read by napoleon.
+# The API reference: one page per public object, numpydoc sections rendered by numpydoc.
 autosummary_generate = True
 autodoc_default_options = {"members": True, "show-inheritance": True}
 autodoc_member_order = "bysource"
-autodoc_typehints = "description"
+# The types are in the docstrings' Parameters and Returns sections; the signature keeps the hints.
+autodoc_typehints = "signature"
 autodoc_mock_imports: list[str] = []
-napoleon_google_docstring = False
-napoleon_numpy_docstring = True
-napoleon_use_rtype = False
+# autodoc lists the members; numpydoc's own member tables would list them twice.
+numpydoc_show_class_members = False
 
 sphinx_gallery_conf = {
     "examples_dirs": [str(ROOT / "examples" / "gallery")],

@@ -8,6 +8,7 @@ without Sphinx the test is skipped. A full build, gallery run included, takes ab
 from __future__ import annotations
 
 import importlib.util
+import inspect
 import os
 import shutil
 import subprocess
@@ -17,7 +18,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-NEEDS = ("sphinx", "myst_parser", "pydata_sphinx_theme", "sphinx_gallery")
+NEEDS = ("sphinx", "myst_parser", "numpydoc", "pydata_sphinx_theme", "sphinx_gallery")
 MISSING = [name for name in NEEDS if importlib.util.find_spec(name) is None]
 GENERATED = ("_build", "generated", "gallery", "sg_execution_times.rst")
 
@@ -45,6 +46,10 @@ def test_the_site_builds_without_warnings(tmp_path):
         assert (out / f"{page}.html").is_file(), page
     for name in ("reissner.simulate", "reissner.EnergyDecaying", "reissner.Model", "reissner.io.parse_model"):
         assert (out / "generated" / f"{name}.html").is_file(), name
+    # the simulate page lists every parameter of the signature, with its type (numpydoc's rendering)
+    page = (out / "generated" / "reissner.simulate.html").read_text(encoding="utf-8")
+    for name in inspect.signature(__import__("reissner").simulate).parameters:
+        assert f'<strong>{name}</strong><span class="classifier">' in page, name
     # the gallery ran: its figures are there
     assert list((out / "_images").glob("sphx_glr_plot_flying_beam_*.png"))
     # every figure of the pages is in the site
