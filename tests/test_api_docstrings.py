@@ -5,8 +5,9 @@ docstring must pass a chosen set of :func:`numpydoc.validate.validate` checks (e
 with a type and a description, no unknown parameter, a Returns section for what returns something, a
 summary line), have a Raises section unless it is a plain container or an error class, give its float
 parameters a unit (or say they are dimensionless) and its arrays a shape; the main entry points must have
-an Examples section, and every Examples section runs under :mod:`doctest`. ``reissner.simulate`` must list
-every parameter of its signature with a type, and its times with their unit.
+an Examples section, and every Examples section runs under :mod:`doctest`. The methods and properties that
+the class pages show pass the same checks (a Raises section is asked of none). ``reissner.simulate`` must
+list every parameter of its signature with a type, and its times with their unit.
 
 Needs numpydoc (the ``docs`` extra, part of ``test``); without it the test is skipped. The examples run
 small models for a few steps: a few seconds once numba's cache holds the kernels.
@@ -95,7 +96,8 @@ NO_RAISES = {
 
 #: A unit in parentheses, as the docstrings write them: (s), (m), (N m²), (kg/m), (rad/s), (dimensionless), ...
 UNIT = re.compile(
-    r"\((?:dimensionless|s|m|rad|N|J|Hz|Pa|bytes|m or rad|kg[^()]*|N [^()]*|N/[^()]*|m[²³⁴]|rad/s|rad²/s²)\)"
+    r"\((?:dimensionless|s|m|rad|N|J|Hz|Pa|bytes|m or rad|kg[^()]*|N [^()]*|N/[^()]*|m[²³⁴]|m/s²?|rad/s|rad²/s²)"
+    r"[);,]"
 )
 
 
@@ -124,6 +126,7 @@ def resolve(name: str):
 
 def test_the_page_lists_the_api():
     assert len(OBJECTS) >= 40, OBJECTS
+    assert len(MEMBERS) >= 80, MEMBERS
     for name in (
         "reissner.simulate",
         "reissner.Model",
@@ -178,6 +181,47 @@ def example_failures(obj, name: str) -> str:
 @pytest.mark.parametrize("name", OBJECTS)
 def test_numpydoc_sections(name):
     errors = problems(resolve(name), name)
+    assert not errors, f"{name}:\n  " + "\n  ".join(errors)
+
+
+def class_members(names: list[str]) -> list[str]:
+    """The public methods and properties the class pages show: the classes' own members with a docstring
+    (their own or, as autodoc shows it, the one they inherit)."""
+    members = []
+    for name in names:
+        cls = resolve(name)
+        if not inspect.isclass(cls):
+            continue
+        for attr, value in vars(cls).items():
+            if attr.startswith("_") or not (callable(value) or isinstance(value, property | classmethod)):
+                continue
+            if inspect.isclass(value) or not inspect.getdoc(getattr(cls, attr)):
+                continue
+            members.append(f"{name}.{attr}")
+    return members
+
+
+MEMBERS = class_members(OBJECTS)
+
+
+def resolve_member(name: str):
+    """The method (or property) whose docstring the page shows for ``name``: the member itself, or the one
+    of a base class it inherits its docstring from."""
+    owner, _, attr = name.rpartition(".")
+    for cls in resolve(owner).__mro__:
+        if attr not in vars(cls):
+            continue
+        value = inspect.getattr_static(cls, attr)
+        member = value if isinstance(value, property) else getattr(cls, attr)
+        if (member.fget if isinstance(member, property) else member).__doc__:
+            return member
+    raise AssertionError(f"{name} has no docstring")
+
+
+@pytest.mark.parametrize("name", MEMBERS)
+def test_member_docstrings(name):
+    """The members follow the same checks, except that a Raises section is asked of none."""
+    errors = [e for e in problems(resolve_member(name), name) if not e.startswith("no Raises")]
     assert not errors, f"{name}:\n  " + "\n  ".join(errors)
 
 

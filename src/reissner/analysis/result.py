@@ -239,20 +239,24 @@ class Result:
 
     @property
     def reactions(self) -> np.ndarray:
-        """Constraint forces [nt, n_nodes, 3] (N, N, N m); zero at step 0 and on free dofs."""
+        """Constraint forces (nt, n_nodes, 3) (N, N, N m); zero at step 0 and on free dofs."""
         return np.array([np.zeros_like(r.q) if r.reactions is None else r.reactions for r in self._records])
 
     @property
     def support_forces(self) -> np.ndarray:
-        """Force (x, y) (N) and moment (N m) of each support on the structure [nt, n_supports, 3]
-        (:class:`StepRecord`); the supports are ``info["supports"]`` (name, node, dofs)."""
+        """Force (x, y) (N) and moment (N m) of each support on the structure, (nt, n_supports, 3).
+
+        See :class:`StepRecord`; the supports are ``info["supports"]`` (name, node, dofs).
+        """
         return self._stack("support_forces", 3)
 
     @property
     def hinge_forces(self) -> np.ndarray:
-        """Force (x, y) (N) the pin of each hinge exerts on the side of its second node [nt, n_hinges, 2]
-        (:class:`StepRecord`); the hinges are ``info["hinges"]`` (name, nodes). No moment: a hinge
-        transmits none."""
+        """Force (x, y) (N) the pin of each hinge exerts on the side of its second node, (nt, n_hinges, 2).
+
+        See :class:`StepRecord`; the hinges are ``info["hinges"]`` (name, nodes). No moment: a hinge
+        transmits none.
+        """
         return self._stack("hinge_forces", 2)
 
     def _stack(self, name: str, width: int) -> np.ndarray:
@@ -267,7 +271,23 @@ class Result:
         return out
 
     def series(self, name: str) -> np.ndarray:
-        """Per-step scalar series ``name`` (one of :data:`SCALAR_VARIABLES`) [nt]."""
+        """A per-step scalar series.
+
+        Parameters
+        ----------
+        name : str
+            One of :data:`SCALAR_VARIABLES`, e.g. "energy_total"; its unit is in :data:`UNITS`.
+
+        Returns
+        -------
+        numpy.ndarray, shape (nt,)
+            The series over the saved steps.
+
+        Raises
+        ------
+        ValueError
+            If ``name`` is not a scalar series.
+        """
         if name not in SCALAR_VARIABLES:
             raise ValueError(f"unknown series {name!r}; choose from {SCALAR_VARIABLES}")
         return np.array([r.scalars[name] for r in self._records])
@@ -281,8 +301,19 @@ class Result:
         return sorted(set(super().__dir__()) | set(SCALAR_VARIABLES))
 
     def to_dataframe(self):
-        """The per-step scalars (:data:`SCALAR_VARIABLES`) as a ``pandas.DataFrame`` indexed by ``time``
-        (s); units in ``df.attrs["units"]``. Needs pandas (it comes with the ``io`` extra)."""
+        """The per-step scalars as a ``pandas.DataFrame``; needs pandas (the ``io`` extra).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One column per name of :data:`SCALAR_VARIABLES`, indexed by ``time`` (s), nt rows; the units in
+            ``df.attrs["units"]``.
+
+        Raises
+        ------
+        ModuleNotFoundError
+            If pandas is not installed; the message names the extra that installs it.
+        """
         from reissner.io.errors import optional_import
 
         pd = optional_import("pandas", "Result.to_dataframe")
@@ -294,14 +325,33 @@ class Result:
 
     @property
     def energy_scale(self) -> float:
-        """The energy scale of relative measures (J): the largest energy that flows over the saved steps
-        (:func:`energy_scale`)."""
+        """The energy scale of relative measures (J).
+
+        The largest energy that flows over the saved steps (:func:`energy_scale`).
+        """
         names = ENERGY_SCALE_TERMS
         return energy_scale(*(float(np.abs(self.series(k)).max()) if self.n_saved else 0.0 for k in names))
 
     def to_xarray(self, attrs: dict | None = None, model=None):
-        """The results as an ``xarray.Dataset`` (needs the ``io`` extra); ``attrs`` are added as global
-        attributes, ``model`` (the Model) adds the element-to-member map."""
+        """The results as an ``xarray.Dataset``, as :func:`reissner.io.result_to_dataset` makes it.
+
+        Parameters
+        ----------
+        attrs : dict, optional
+            Further global attributes.
+        model : reissner.Model, optional
+            The model, whose members add the element-to-member map.
+
+        Returns
+        -------
+        xarray.Dataset
+            The variables, units and attributes of ``results.nc``.
+
+        Raises
+        ------
+        ModuleNotFoundError
+            If xarray is not installed; the message names the extra that installs it.
+        """
         from reissner.io.dataset import result_to_dataset
 
         return result_to_dataset(self, attrs, model)

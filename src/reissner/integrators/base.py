@@ -166,22 +166,67 @@ class Integrator(ABC):
         return {p.name: getattr(self, p.name) for p in type(self).PARAMETERS}
 
     def init(self, assembly: Assembly, state: State) -> State:
-        """Complete the initial state (for example initial accelerations); the default keeps it."""
+        """Complete the initial state (for example the initial accelerations); the default keeps it.
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+        state : reissner.integrators.base.State
+            Time t (s), configuration q and velocity v, each of shape (n_dofs,).
+
+        Returns
+        -------
+        reissner.integrators.base.State
+            The state the first step starts from.
+        """
         return state
 
     def at_jump(self, assembly: Assembly, state: State) -> State:
-        """The state to step on from ``state`` when a load jumps at its time (its left and right limits
-        differ, :meth:`~reissner.model.timefunctions.TimeFunction.limit`). Schemes whose state carries the
-        loads (accelerations) correct it here; the default keeps it."""
+        """The state to step on from ``state`` when a load jumps at its time.
+
+        A load jumps where its left and right limits differ
+        (:meth:`~reissner.model.timefunctions.TimeFunction.limit`). Schemes whose state carries the loads
+        (accelerations) correct it here; the default keeps it.
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+        state : reissner.integrators.base.State
+            Time t (s), configuration q and velocity v, each of shape (n_dofs,).
+
+        Returns
+        -------
+        reissner.integrators.base.State
+            The state to step on.
+        """
         return state
 
     def kernel_parameters(self) -> tuple:
-        """The parameter vector ``par`` of the compiled kernels."""
+        """The parameter vector ``par`` of the compiled kernels.
+
+        Returns
+        -------
+        tuple of float
+            The scheme's parameters in the kernels' order (dimensionless); () for none.
+        """
         return ()
 
     def compiled(self, assembly: Assembly) -> CompiledScheme | None:
-        """The compiled form of this scheme on ``assembly``, or None (no kernel declared by this class, or
-        a model the kernels do not take)."""
+        """The compiled form of this scheme on a model.
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+
+        Returns
+        -------
+        reissner.integrators.base.CompiledScheme or None
+            Its entry kernel, parameter vector and load fractions; None when this class declares no kernel
+            or the kernels do not take the model.
+        """
         kernel = type(self).__dict__.get("kernel")
         if kernel is None:
             return None
@@ -190,8 +235,32 @@ class Integrator(ABC):
     def compiled_step_or_none(
         self, assembly: Assembly, state: State, dt: float, newton: NewtonOptions
     ) -> tuple[State, StepInfo] | None:
-        """:meth:`compiled_step`, or None where it does not apply or where its Newton fails and
-        ``newton.continuation`` lets the vectorised step (with continuation) try again."""
+        """One step through the compiled loop, or None where it does not apply or its Newton fails.
+
+        None also when Newton fails and ``newton.continuation`` lets the vectorised step (with
+        continuation) try again.
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+        state : reissner.integrators.base.State
+            Time t (s), configuration q and velocity v, each of shape (n_dofs,).
+        dt : float
+            The step (s).
+        newton : NewtonOptions
+            Convergence test and iteration limit.
+
+        Returns
+        -------
+        tuple of (State, StepInfo) or None
+            The new state and what the step did, as :meth:`step`; or None.
+
+        Raises
+        ------
+        NewtonFailure
+            If Newton fails and ``newton.continuation`` is off.
+        """
         try:
             return self.compiled_step(assembly, state, dt, newton)
         except NewtonFailure:
@@ -202,10 +271,32 @@ class Integrator(ABC):
     def compiled_step(
         self, assembly: Assembly, state: State, dt: float, newton: NewtonOptions
     ) -> tuple[State, StepInfo] | None:
-        """One step through the compiled loop (a chunk of one step), or None where the scheme or the model
-        has no compiled form or the assembly's element functions are not the compiled ones
-        (:class:`~reissner.assembly.assembler.ElementFunctions`). Raises
-        :class:`~reissner.solvers.NewtonFailure` (with the residual history) when Newton fails."""
+        """One step through the compiled loop (a chunk of one step), or None where that does not apply.
+
+        None where the scheme or the model has no compiled form or the assembly's element functions are
+        not the compiled ones (:class:`~reissner.assembly.assembler.ElementFunctions`).
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+        state : reissner.integrators.base.State
+            Time t (s), configuration q and velocity v, each of shape (n_dofs,).
+        dt : float
+            The step (s).
+        newton : NewtonOptions
+            Convergence test and iteration limit.
+
+        Returns
+        -------
+        tuple of (State, StepInfo) or None
+            The new state and what the step did, as :meth:`step`; or None.
+
+        Raises
+        ------
+        NewtonFailure
+            If Newton fails, with the residual history.
+        """
         if not getattr(getattr(assembly, "element_functions", None), "compiled", True):
             return None
         scheme = self.compiled(assembly)
@@ -250,21 +341,87 @@ class Integrator(ABC):
     def step(
         self, assembly: Assembly, state: State, dt: float, newton: NewtonOptions
     ) -> tuple[State, StepInfo]:
-        """Advance ``state`` by ``dt`` (s). Raises :class:`~reissner.solvers.NewtonFailure`."""
+        """Advance a state by one step.
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+        state : reissner.integrators.base.State
+            Time t (s), configuration q and velocity v, each of shape (n_dofs,).
+        dt : float
+            The step (s).
+        newton : NewtonOptions
+            Convergence test and iteration limit.
+
+        Returns
+        -------
+        state : reissner.integrators.base.State
+            The state at t + dt.
+        info : reissner.integrators.base.StepInfo
+            What the step did: Newton counters, external and reaction work (J), dissipation D_α, D_β (J),
+            reactions (n_dofs,) (N, N m) and hinge forces (n_hinges, 2) (N).
+
+        Raises
+        ------
+        NewtonFailure
+            If the step's equations cannot be solved (with the residual history).
+        """
 
     def reactions_at(self, assembly: Assembly, state: State, dt: float, x: np.ndarray) -> np.ndarray:
-        """The step's reactions [n_dofs] (N, N m) on ``assembly.constrained`` (zero elsewhere) at the
-        solution x of the scheme's vectorised residual (its layout: k unknowns per free dof, interleaved),
-        formed as the vectorised step forms its reactions. A scheme without it reports no hinge forces on
-        the vectorised path (NaN)."""
+        """The step's reactions on the constrained dofs at a solution of the scheme's vectorised residual.
+
+        Formed as the vectorised step forms its reactions. A scheme without it reports no hinge forces on
+        the vectorised path (NaN).
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+        state : reissner.integrators.base.State
+            Time t (s), configuration q and velocity v, each of shape (n_dofs,).
+        dt : float
+            The step (s).
+        x : numpy.ndarray
+            The solution of the scheme's vectorised residual (its layout: k unknowns per free dof,
+            interleaved), shape (k·n_free,).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_dofs,)
+            The reactions (N, N m) on ``assembly.constrained``, zero elsewhere.
+
+        Raises
+        ------
+        NotImplementedError
+            If the scheme does not form them.
+        """
         raise NotImplementedError
 
     def hinge_forces_vectorised(
         self, assembly: Assembly, state: State, dt: float, x: np.ndarray
     ) -> np.ndarray | None:
-        """The hinge forces [n_hinges, 2] (N) of the vectorised step from ``state`` whose solution is x
-        (:meth:`reactions_at` on the split model, :mod:`reissner.assembly.hinges`), or None for a model
-        without hinges."""
+        """The hinge forces of the vectorised step from ``state`` whose solution is ``x``.
+
+        Formed by :meth:`reactions_at` on the split model (:mod:`reissner.assembly.hinges`).
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+        state : reissner.integrators.base.State
+            Time t (s), configuration q and velocity v, each of shape (n_dofs,).
+        dt : float
+            The step (s).
+        x : numpy.ndarray
+            The solution of the scheme's vectorised residual (its layout: k unknowns per free dof,
+            interleaved), shape (k·n_free,).
+
+        Returns
+        -------
+        numpy.ndarray or None
+            The force (x, y) (N) of each hinge, shape (n_hinges, 2); None for a model without hinges.
+        """
         split = hinge_split(assembly) if hasattr(assembly, "model") else None
         if split is None:
             return None
@@ -303,18 +460,69 @@ class TwoPointScheme(Integrator):
 
     @abstractmethod
     def internal(self, assembly: Assembly, qn: np.ndarray, q: np.ndarray, tangent: bool):
-        """(f [n_dofs], element tangent ∂f/∂q_{n+1} [ne, 6, 6] or None, element output)."""
+        """The scheme's internal force of the step between two configurations.
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+        qn : numpy.ndarray, shape (n_dofs,)
+            Configuration at t_n (m, rad).
+        q : numpy.ndarray, shape (n_dofs,)
+            Configuration at t_{n+1} (m, rad), the Newton iterate.
+        tangent : bool
+            Whether to form the element tangent.
+
+        Returns
+        -------
+        f : numpy.ndarray, shape (n_dofs,)
+            The internal force (N, N m).
+        tangent : numpy.ndarray or None
+            The element tangent ∂f/∂q_{n+1}, shape (ne, 6, 6), or None.
+        out : object
+            The element output (stresses, strains) of the evaluation.
+        """
 
     @abstractmethod
     def load(self, assembly: Assembly, t: float, dt: float) -> np.ndarray:
-        """External force of the step [n_dofs]."""
+        """The external force of a step.
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+        t : float
+            Start of the step t_n (s).
+        dt : float
+            The step (s).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_dofs,)
+            The external force (N, N m) the scheme applies in the step.
+        """
 
     def dissipation_alpha(self, assembly: Assembly, out) -> float:
         return 0.0
 
     def follower_points(self, t: float, dt: float) -> tuple[tuple[float, float, float], ...]:
-        """Where configuration-dependent loads are evaluated: tuples (time, weight of q_{n+1} in the
-        configuration q_n + w (q_{n+1} − q_n), factor). The mid-point family: one point at t_{n+½}, q_m."""
+        """Where configuration-dependent (follower) loads are evaluated in a step.
+
+        The mid-point family: one point at t_{n+½}, in q_m.
+
+        Parameters
+        ----------
+        t : float
+            Start of the step t_n (s).
+        dt : float
+            The step (s).
+
+        Returns
+        -------
+        tuple of tuple of (float, float, float)
+            ``(time (s), weight w of q_{n+1} in the configuration q_n + w (q_{n+1} − q_n), factor)`` of
+            each point.
+        """
         return ((t + 0.5 * dt, 0.5, 1.0),)
 
     def residual(self, assembly: Assembly, state: State, dt: float):

@@ -355,7 +355,7 @@ class EnergyDecaying2(Integrator):
         Parameters
         ----------
         rho_inf : float
-            The high-frequency spectral radius ρ∞, in [0, 1].
+            The high-frequency spectral radius ρ∞ (dimensionless), in [0, 1].
 
         Returns
         -------
@@ -379,10 +379,24 @@ class EnergyDecaying2(Integrator):
 
     # ------------------------------------------------------------------ the coupled 2n system
     def stage_system(self, assembly: Assembly) -> tuple[LinearSystem, np.ndarray]:
-        """The :class:`LinearSystem` of the 2n unknowns, interleaved (free dof i → 2i for q_a, 2i + 1 for
-        q_b, which keeps the band narrow), and its element dof table [ne, 12] (a-stage 6, b-stage 6). With
-        springs the pattern also holds each spring group's table [ns, 2k] (a-stage k, b-stage k), after the
-        elements' in the flat layout of :meth:`LinearSystem.assemble`."""
+        """The linear system of the 2n stage unknowns and its element dof table.
+
+        The unknowns are interleaved (free dof i → 2i for q_a, 2i + 1 for q_b, which keeps the band narrow).
+        With springs the pattern also holds each spring group's table (ns, 2k) (a-stage k, b-stage k), after
+        the elements' in the flat layout of :meth:`LinearSystem.assemble`.
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+
+        Returns
+        -------
+        system : reissner.solvers.linear.LinearSystem
+            The system on 2·n_free unknowns (cached per assembly).
+        table : numpy.ndarray of int, shape (ne, 12)
+            Stage-system index of each element dof (a-stage 6, b-stage 6), −1 on constrained dofs.
+        """
         if self._cache is None or self._cache[0] is not assembly:
 
             def stages(dofs):
@@ -403,8 +417,18 @@ class EnergyDecaying2(Integrator):
         return (self.alpha, self.beta)
 
     def stage_rows(self, assembly: Assembly) -> np.ndarray:
-        """[2, n_dofs] int64: the row in the (renumbered) stage system of each free dof's q_a (row 0) and
-        q_b (row 1) unknowns, −1 on constrained dofs."""
+        """The rows of the (renumbered) stage system of each free dof's unknowns.
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+
+        Returns
+        -------
+        numpy.ndarray of int64, shape (2, n_dofs)
+            The row of q_a (row 0) and q_b (row 1) of each free dof, −1 on constrained dofs.
+        """
         system, _ = self.stage_system(assembly)
         if self._rows_cache is None or self._rows_cache[0] is not system:
             rows = np.full((2, assembly.n_dofs), -1, dtype=np.int64)
@@ -415,9 +439,20 @@ class EnergyDecaying2(Integrator):
         return self._rows_cache[1]
 
     def compiled(self, assembly: Assembly) -> CompiledScheme | None:
-        """The compiled form on ``assembly``: unknowns (q_a, q_b) in the stage system (:meth:`stage_system`),
-        or None where the kernels do not take the model (no kernel declared by this class; higher-order
-        elements or a sparse system, :func:`~reissner.assembly.compiled.compiled_reason`)."""
+        """The compiled form on ``assembly``: unknowns (q_a, q_b) in the stage system (:meth:`stage_system`).
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+
+        Returns
+        -------
+        reissner.integrators.base.CompiledScheme or None
+            The compiled form; None where the kernels do not take the model (no kernel declared by this
+            class; higher-order elements or a sparse system,
+            :func:`~reissner.assembly.compiled.compiled_reason`).
+        """
         if getattr(assembly, "has_higher_order", False):  # the kernels take 2-node elements only
             return None
         kernel = type(self).__dict__.get("kernel")
@@ -483,8 +518,22 @@ class EnergyDecaying2(Integrator):
             np.subtract.at(A, system.positions(2 * r + ir, 2 * c + ic), 0.5 * dP[which[:, 0], which[:, 1]])
 
     def velocities(self, qn, vn, qa, qb, hs):
-        """Stage velocities (v_a, v_b) from the linear kinematic relations (closed form,
-        docs/theory.md §4b)."""
+        """The stage velocities from the linear kinematic relations (closed form, docs/theory.md §4b).
+
+        Parameters
+        ----------
+        qn, vn : numpy.ndarray
+            Configuration (m, rad) and velocity (m/s, rad/s) at t_n, same shape (n,).
+        qa, qb : numpy.ndarray
+            Stage configurations (m, rad), shape (n,).
+        hs : float
+            The half step Δt/2 (s).
+
+        Returns
+        -------
+        va, vb : numpy.ndarray
+            The stage velocities (m/s, rad/s), shape (n,).
+        """
         b = self.beta
         r1 = (qa - qn) / hs - 0.5 * vn + b * vn
         r2 = (qb - qa) / hs - b * vn
@@ -494,15 +543,55 @@ class EnergyDecaying2(Integrator):
         return va, vb
 
     def init(self, assembly: Assembly, state: State) -> State:
-        """Refuses higher-order elements (the scheme is derived for the 2-node element)."""
+        """Check the model and keep the initial state.
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+        state : reissner.integrators.base.State
+            Time t (s), configuration q and velocity v, each of shape (n_dofs,).
+
+        Returns
+        -------
+        reissner.integrators.base.State
+            ``state``, unchanged.
+
+        Raises
+        ------
+        ValueError
+            If the model has higher-order elements (the scheme is derived for the 2-node element).
+        """
         assembly.require_linear_elements("energy-decaying-2")
         return state
 
     def residual(self, assembly: Assembly, state: State, dt: float):
-        """The step's residual ``fun(X, need_matrix) -> (R [2nf], storage, force scale)`` with X the
-        interleaved (q_a, q_b) on the free dofs; ``fun.last`` holds (q_a, q_b, v_a, v_b, δS, the two
-        stage stresses [ne, 3], the two full stage residuals [n_dofs]) of the latest evaluation, and
-        ``fun.d_springs`` the springs' Σ k δu² (J; their share of D_α is α times it)."""
+        """The step's residual, a function of the interleaved stage unknowns X = (q_a, q_b) on the free dofs.
+
+        ``fun(X, need_matrix) -> (R, storage or None, force scale)``, R of shape (2·n_free,) (N, N m);
+        ``fun.last`` holds (q_a, q_b, v_a, v_b, δS, the two stage stresses (ne, 3), the two full stage
+        residuals (n_dofs,)) of the latest evaluation, and ``fun.d_springs`` the springs' Σ k δu² (J; their
+        share of D_α is α times it).
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+        state : reissner.integrators.base.State
+            Time t (s), configuration q and velocity v, each of shape (n_dofs,).
+        dt : float
+            The step (s).
+
+        Returns
+        -------
+        callable
+            The residual function ``fun``.
+
+        Raises
+        ------
+        ValueError
+            If the model has higher-order elements (the scheme is derived for the 2-node element).
+        """
         if getattr(assembly, "has_higher_order", False):
             assembly.require_linear_elements("energy-decaying-2")
         qn, vn = state.q, state.v
@@ -575,7 +664,24 @@ class EnergyDecaying2(Integrator):
         return fun
 
     def reactions_at(self, assembly: Assembly, state: State, dt: float, x: np.ndarray) -> np.ndarray:
-        """½(R_a + R_b) [n_dofs] on the constrained dofs at the solution X of :meth:`residual`."""
+        """The reactions ½(R_a + R_b) on the constrained dofs at a solution of :meth:`residual`.
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+        state : reissner.integrators.base.State
+            Time t (s), configuration q and velocity v, each of shape (n_dofs,).
+        dt : float
+            The step (s).
+        x : numpy.ndarray, shape (2·n_free,)
+            The solution X, interleaved (q_a, q_b) on the free dofs.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_dofs,)
+            The reactions (N, N m) on the constrained dofs, zero elsewhere.
+        """
         fun = self.residual(assembly, state, dt)
         fun(x, False)
         full_a, full_b = fun.last[7], fun.last[8]

@@ -198,22 +198,78 @@ class EnergyMomentum(Integrator):
         return ()
 
     def compiled(self, assembly: Assembly):
-        """The compiled form (:meth:`Integrator.compiled`); refuses higher-order elements (:meth:`init`)."""
+        """The compiled form (:meth:`Integrator.compiled`); refuses higher-order elements.
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+
+        Returns
+        -------
+        reissner.integrators.base.CompiledScheme or None
+            The compiled form, or None where the kernels do not take the model.
+
+        Raises
+        ------
+        ValueError
+            If the model has higher-order elements (the scheme is derived for the 2-node element).
+        """
         if getattr(assembly, "has_higher_order", False):  # the kernels take 2-node elements only
             assembly.require_linear_elements("energy-momentum")
         return super().compiled(assembly)
 
     def init(self, assembly: Assembly, state: State) -> State:
-        """Refuses higher-order elements (the scheme is derived for the 2-node element)."""
+        """Check the model and keep the initial state.
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+        state : reissner.integrators.base.State
+            Time t (s), configuration q and velocity v, each of shape (n_dofs,).
+
+        Returns
+        -------
+        reissner.integrators.base.State
+            ``state``, unchanged.
+
+        Raises
+        ------
+        ValueError
+            If the model has higher-order elements (the scheme is derived for the 2-node element).
+        """
         assembly.require_linear_elements("energy-momentum")
         return state
 
     def residual(self, assembly: Assembly, state: State, dt: float):
-        """The step's residual ``fun(x, need_matrix) -> (R [nf], matrix storage, force scale)`` with
-        x = (Δr, w) on the free dofs; ``fun.last`` holds the element output, the full residual
-        [n_dofs] and the applied load (dead and follower) [n_dofs] of the latest evaluation, ``fun.fext`` the
-        dead load of the step [n_dofs] and ``fun.x_template``
-        the unknowns [n_dofs] with the constrained dofs' values (Δr, or w of a prescribed rotation)."""
+        """The step's residual, a function of the unknowns x = (Δr, w) on the free dofs.
+
+        ``fun(x, need_matrix) -> (R, matrix storage or None, force scale)``, R of shape (n_free,) (N, N m);
+        ``fun.last`` holds the element output, the full residual (n_dofs,) and the applied load (dead and
+        follower) (n_dofs,) of the latest evaluation, ``fun.fext`` the dead load of the step (n_dofs,) and
+        ``fun.x_template`` the unknowns (n_dofs,) with the constrained dofs' values (Δr, or w of a prescribed
+        rotation).
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+        state : reissner.integrators.base.State
+            Time t (s), configuration q and velocity v, each of shape (n_dofs,).
+        dt : float
+            The step (s).
+
+        Returns
+        -------
+        callable
+            The residual function ``fun``.
+
+        Raises
+        ------
+        ValueError
+            If the model has higher-order elements (the scheme is derived for the 2-node element).
+        """
         if getattr(assembly, "has_higher_order", False):
             assembly.require_linear_elements("energy-momentum")
         qn, vn = state.q, state.v
@@ -278,20 +334,63 @@ class EnergyMomentum(Integrator):
 
     @staticmethod
     def rotation_mask(assembly: Assembly) -> np.ndarray:
-        """Boolean mask [n_dofs] of the rotation dofs."""
+        """The rotation dofs of a model.
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+
+        Returns
+        -------
+        numpy.ndarray of bool, shape (n_dofs,)
+            True on the rotation dofs.
+        """
         mask = np.zeros(assembly.n_dofs, dtype=bool)
         mask[assembly.node_dofs[:, 2]] = True
         return mask
 
     def unknowns(self, assembly: Assembly, dq: np.ndarray, dofs: np.ndarray) -> np.ndarray:
-        """EM unknowns (Δr, w = 2 tan(Δθ/2)) of the increments dq on the global dofs ``dofs``."""
+        """The unknowns (Δr, w = 2 tan(Δθ/2)) of given increments.
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+        dq : numpy.ndarray, shape (k,)
+            Increments (m, rad) on the global dofs ``dofs``.
+        dofs : numpy.ndarray of int, shape (k,)
+            Their global dof indices.
+
+        Returns
+        -------
+        numpy.ndarray, shape (k,)
+            Δr (m) on translations, w (dimensionless) on rotations.
+        """
         x = np.array(dq, dtype=float)
         rot = self.rotation_mask(assembly)[dofs]
         x[rot] = 2.0 * np.tan(0.5 * x[rot])
         return x
 
     def update(self, assembly: Assembly, state: State, x: np.ndarray, dt: float) -> State:
-        """State at t + dt from the step's unknowns x [n_dofs] = (Δr, w), constrained dofs included."""
+        """The state at t + dt from the step's unknowns.
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+        state : reissner.integrators.base.State
+            Time t (s), configuration q and velocity v, each of shape (n_dofs,).
+        x : numpy.ndarray, shape (n_dofs,)
+            The unknowns (Δr, w), constrained dofs included (m, dimensionless).
+        dt : float
+            The step (s).
+
+        Returns
+        -------
+        reissner.integrators.base.State
+            The state at t + dt.
+        """
         rot = self.rotation_mask(assembly)
         q = state.q + np.where(rot, cayley_angle(x), x)
         v = 2.0 * x / dt - state.v
@@ -300,9 +399,34 @@ class EnergyMomentum(Integrator):
     def step(
         self, assembly: Assembly, state: State, dt: float, newton: NewtonOptions
     ) -> tuple[State, StepInfo]:
-        """One step: compiled where the model has a compiled form, else by :meth:`residual`; if Newton from
-        the predictor Δt v_n fails (either way), again from the EC step's solution
-        (:meth:`_restart_from_ec`)."""
+        """Advance a state by one step, in the compiled loop where the model has a compiled form.
+
+        Otherwise the step solves :meth:`residual`. If Newton from the predictor Δt v_n fails (either way),
+        it starts again from the EC step's solution.
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+        state : reissner.integrators.base.State
+            Time t (s), configuration q and velocity v, each of shape (n_dofs,).
+        dt : float
+            The step (s).
+        newton : NewtonOptions
+            Convergence test and iteration limit.
+
+        Returns
+        -------
+        state : reissner.integrators.base.State
+            The state at t + dt.
+        info : reissner.integrators.base.StepInfo
+            What the step did (work and reaction work in J, reactions (n_dofs,) in N and N m).
+
+        Raises
+        ------
+        NewtonFailure
+            If the step cannot be solved from either start.
+        """
         free = assembly.free
         failed = None
         try:  # the compiled step (None where the model or the element kernel has no compiled form)
@@ -338,7 +462,24 @@ class EnergyMomentum(Integrator):
         )
 
     def reactions_at(self, assembly: Assembly, state: State, dt: float, x: np.ndarray) -> np.ndarray:
-        """R [n_dofs] on the constrained dofs at the solution x = (Δr, w) [nf] of :meth:`residual`."""
+        """The residual on the constrained dofs at a solution of :meth:`residual`: the reactions.
+
+        Parameters
+        ----------
+        assembly : reissner.assembly.assembler.Assembly
+            The model's arrays and operators.
+        state : reissner.integrators.base.State
+            Time t (s), configuration q and velocity v, each of shape (n_dofs,).
+        dt : float
+            The step (s).
+        x : numpy.ndarray, shape (n_free,)
+            The solution (Δr, w) on the free dofs.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_dofs,)
+            The reactions (N, N m) on the constrained dofs, zero elsewhere.
+        """
         fun = self.residual(assembly, state, dt)
         fun(x, False)
         full = fun.last[1]

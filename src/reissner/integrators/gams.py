@@ -59,9 +59,36 @@ class GamsViscous(EnergyDecaying):
 
     @classmethod
     def from_rho_inf(cls, rho_inf: float) -> GamsViscous:
-        """Not available: ρ∞ = 1 for every c (the β = 0 root tends to −1 as Ω → ∞)."""
+        """Not available: ρ∞ = 1 for every c (the β = 0 root tends to −1 as Ω → ∞).
+
+        Parameters
+        ----------
+        rho_inf : float
+            The high-frequency spectral radius (dimensionless).
+
+        Returns
+        -------
+        GamsViscous
+            Never: it always raises.
+
+        Raises
+        ------
+        ValueError
+            Always: choose ``c``, or use the energy-decaying scheme.
+        """
         raise ValueError("gams-viscous has rho_inf = 1 for every c; choose c, or use energy-decaying")
 
     def viscosity(self, dt: float) -> float:
-        """The viscosity time constant η = c·Δt (s) of a step of length dt (s)."""
+        """The viscosity time constant η = c·Δt of a step.
+
+        Parameters
+        ----------
+        dt : float
+            The step (s).
+
+        Returns
+        -------
+        float
+            η (s).
+        """
         return self.c * dt

@@ -371,7 +371,7 @@ class EnergyDecaying(TwoPointScheme):
         Parameters
         ----------
         rho_inf : float
-            The high-frequency spectral radius ρ∞, in [0, 1].
+            The high-frequency spectral radius ρ∞ (dimensionless), in [0, 1].
 
         Returns
         -------

@@ -576,7 +576,7 @@ class HHT(NewmarkFamily):
         Parameters
         ----------
         rho_inf : float
-            The high-frequency spectral radius ρ∞, in [0.5, 1].
+            The high-frequency spectral radius ρ∞ (dimensionless), in [0.5, 1].
 
         Returns
         -------

@@ -206,10 +206,12 @@ class Model:
     # ------------------------------------------------------------------ nodes and elements
     @property
     def n_nodes(self) -> int:
+        """Number of nodes."""
         return len(self._xy)
 
     @property
     def n_elements(self) -> int:
+        """Number of elements (2-node segments; an element of order p counts p)."""
         return len(self._conn)
 
     @property
@@ -244,10 +246,27 @@ class Model:
 
     @property
     def n_dofs(self) -> int:
+        """Number of global dofs: 3 per node, less the x and y that hinged nodes share."""
         return 3 * self.n_nodes - 2 * (self.n_nodes - len(np.unique(self.node_dofs[:, 0])))
 
     def add_node(self, x: float, y: float) -> int:
-        """Add a node at reference position (x, y) (m); returns its index."""
+        """Add a node at a reference position.
+
+        Parameters
+        ----------
+        x, y : float
+            Reference position (m).
+
+        Returns
+        -------
+        int
+            The node's index.
+
+        Raises
+        ------
+        ValueError
+            If ``x`` or ``y`` is not a finite number.
+        """
         check_finite("x", x)
         check_finite("y", y)
         self._xy.append((float(x), float(y)))
@@ -267,8 +286,29 @@ class Model:
         section: Section,
         theta0: tuple[float, float] | None = None,
     ) -> int:
-        """Add a 2-node element. ``theta0`` are the reference section orientations at the two ends (rad);
-        by default both are the chord angle (a straight element). Returns the element index."""
+        """Add a 2-node element between two existing nodes.
+
+        Parameters
+        ----------
+        node1, node2 : int
+            Node indices of its ends.
+        section : Section
+            Its cross-section.
+        theta0 : tuple of (float, float), optional
+            Reference section orientations at the two ends (rad); by default both are the chord angle (a
+            straight element).
+
+        Returns
+        -------
+        int
+            The element's index.
+
+        Raises
+        ------
+        ValueError
+            If a node is not a node index of the model, ``section`` is not a Section, the element has zero
+            length, or ``theta0`` is not finite.
+        """
         n1 = self._check_node("node1", node1)
         n2 = self._check_node("node2", node2)
         if not isinstance(section, Section):
@@ -306,9 +346,36 @@ class Model:
         end_node: int | None = None,
         order: int = 1,
     ) -> Member:
-        """A straight member from ``start`` to ``end`` (m), cut into ``n_elements`` equal elements of Lagrange
-        ``order`` 1, 2 or 3 (2, 3 or 4 equally spaced nodes). ``start_node``/``end_node`` join it rigidly to
-        existing nodes (their positions must match)."""
+        """Add a straight member of equal elements.
+
+        Parameters
+        ----------
+        start, end : tuple of (float, float)
+            Positions (x, y) of its ends (m).
+        n_elements : int
+            Number of elements, >= 1.
+        section : Section
+            The cross-section of every element.
+        name : str, optional
+            The member's name (default "memberK"); unique in the model.
+        start_node, end_node : int, optional
+            Existing nodes to join rigidly at its ends; their positions must match ``start`` and ``end``.
+        order : {1, 2, 3}, default 1
+            Lagrange order of the elements (2, 3 or 4 equally spaced nodes each).
+
+        Returns
+        -------
+        reissner.model.model.Member
+            The member: its ``name``, global ``nodes`` and ``elements`` (``start`` and ``end`` are its end
+            nodes).
+
+        Raises
+        ------
+        ValueError
+            If ``n_elements`` or ``order`` is not allowed, the model would exceed ``MAX_ELEMENTS``, ``start``
+            or ``end`` is not a finite (x, y) pair, the name is taken, a joined node does not lie at its end,
+            or ``section`` is not a Section.
+        """
         check_int("n_elements", n_elements, minimum=1)
         _check_order(order)
         self._check_room(n_elements * order)
@@ -336,10 +403,41 @@ class Model:
         end_node: int | None = None,
         order: int = 1,
     ) -> Member:
-        """A circular-arc member (curved reference) of ``radius`` (m) around ``center`` from polar angle
-        ``angle_start`` to ``angle_end`` (rad), cut into ``n_elements`` of Lagrange ``order`` (interior nodes
-        on the arc, equally spaced in angle). The section orientation at each node is the arc's tangent
-        there, so the reference curvature is (angle_end − angle_start)/arc length."""
+        """Add a circular-arc member (a curved reference configuration).
+
+        The section orientation at each node is the arc's tangent there, so the reference curvature is
+        (angle_end − angle_start)/arc length; interior nodes are equally spaced in angle.
+
+        Parameters
+        ----------
+        center : tuple of (float, float)
+            Centre of the circle (m).
+        radius : float
+            Radius (m), > 0.
+        angle_start, angle_end : float
+            Polar angles of the two ends (rad); different.
+        n_elements : int
+            Number of elements, >= 1.
+        section : Section
+            The cross-section of every element.
+        name : str, optional
+            The member's name (default "memberK"); unique in the model.
+        start_node, end_node : int, optional
+            Existing nodes to join rigidly at its ends; their positions must match.
+        order : {1, 2, 3}, default 1
+            Lagrange order of the elements.
+
+        Returns
+        -------
+        reissner.model.model.Member
+            The member.
+
+        Raises
+        ------
+        ValueError
+            If ``radius`` is not > 0, the angles are not finite or equal, or for the reasons of
+            :meth:`add_member`.
+        """
         check_int("n_elements", n_elements, minimum=1)
         _check_order(order)
         self._check_room(n_elements * order)
@@ -375,10 +473,37 @@ class Model:
         order: int = 1,
         interior: bool = False,
     ) -> Member:
-        """A member through ``points`` (k, 2) (m), one element of Lagrange ``order`` (1, 2 or 3) per segment,
-        its p − 1 interior nodes equally spaced on the segment. ``theta0`` (k,) gives the reference section
-        orientation at each point (rad; interpolated linearly to interior nodes); by default each element is
-        straight. With ``interior=True`` the points already include the interior nodes (k = n·order + 1)."""
+        """Add a member through a list of points, one element per segment.
+
+        Parameters
+        ----------
+        points : array_like, shape (k, 2)
+            The points (m), k >= 2.
+        section : Section
+            The cross-section of every element.
+        name : str, optional
+            The member's name (default "memberK"); unique in the model.
+        theta0 : array_like, shape (k,), optional
+            Reference section orientation at each point (rad; interpolated linearly to interior nodes); by
+            default each element is straight.
+        start_node, end_node : int, optional
+            Existing nodes to join rigidly at its ends; their positions must match.
+        order : {1, 2, 3}, default 1
+            Lagrange order of the elements; their p − 1 interior nodes are equally spaced on each segment.
+        interior : bool, default False
+            The points already include the interior nodes (k = n·order + 1).
+
+        Returns
+        -------
+        reissner.model.model.Member
+            The member.
+
+        Raises
+        ------
+        ValueError
+            If ``points`` or ``theta0`` has the wrong shape or is not finite, an element has zero length, or
+            for the reasons of :meth:`add_member`.
+        """
         _check_order(order)
         pts = np.asarray(points, dtype=float)
         self._check_room((pts.shape[0] - 1) * (1 if interior else order) if pts.ndim == 2 else 0)
@@ -463,16 +588,54 @@ class Model:
             )
 
     def member(self, name: str) -> Member:
+        """The member of a given name.
+
+        Parameters
+        ----------
+        name : str
+            The member's name.
+
+        Returns
+        -------
+        reissner.model.model.Member
+            The member.
+
+        Raises
+        ------
+        ValueError
+            If there is no member of that name; the message lists the members.
+        """
         for m in self.members:
             if m.name == name:
                 return m
         raise ValueError(f"unknown member {name!r}; members are {[m.name for m in self.members]}")
 
     def add_hinge(self, node: int, other: int | None = None, name: str | None = None) -> int:
-        """A pin joint: ``other`` (a new node at the same place if None) shares x and y with ``node`` and
-        keeps its own rotation, so no moment passes between them. Returns ``other``. Connect one side's
-        members to ``node`` and the other side's to the returned node. ``name`` names it in the results
-        (default "hinge K"), whose hinge force is the pin's force on the side of ``other``."""
+        """Add a hinge: a pin joint between two coincident nodes.
+
+        ``other`` shares x and y with ``node`` and keeps its own rotation, so no moment passes between them.
+        Connect one side's members to ``node`` and the other side's to the returned node.
+
+        Parameters
+        ----------
+        node : int
+            A node of one side.
+        other : int, optional
+            A node of the other side at the same place; None adds a new one.
+        name : str, optional
+            The hinge's name in the results (default "hinge K"), whose hinge force is the pin's force on the
+            side of ``other``.
+
+        Returns
+        -------
+        int
+            The node ``other``.
+
+        Raises
+        ------
+        ValueError
+            If a node is not a node index of the model, the two are the same node or do not coincide.
+        """
         node = self._check_node("node", node)
         if other is None:
             other = self.add_node(*self._xy[node])
@@ -492,21 +655,46 @@ class Model:
         return other
 
     def hinge_name(self, k: int) -> str:
-        """The name of hinge ``k`` (in the order of ``hinges``) in the results: the one given to
-        :meth:`add_hinge` (a model file gives ``MEMBER.start`` or ``MEMBER.end`` of the hinged member end),
-        else "hinge K"."""
+        """The name of a hinge in the results.
+
+        Parameters
+        ----------
+        k : int
+            Index of the hinge, in the order of ``hinges``.
+
+        Returns
+        -------
+        str
+            The name given to :meth:`add_hinge` (a model file gives ``MEMBER.start`` or ``MEMBER.end`` of the
+            hinged member end), else "hinge K".
+        """
         return self._hinge_names.get(int(k), f"hinge {int(k)}")
 
     @property
     def hinges(self) -> list[tuple[int, int]]:
+        """The hinges as ``(node, other)`` pairs, in the order they were added."""
         return list(self._hinges)
 
     # ------------------------------------------------------------------ supports, masses, loads, ICs
     def fix(
         self, node: int, dofs: str | tuple[str, ...] = ("x", "y", "theta"), name: str | None = None
     ) -> None:
-        """Fix degrees of freedom of ``node``: any of "x", "y", "theta" (default all: a clamp). ``name``
-        names the support in the results (default "node N")."""
+        """Fix degrees of freedom of a node (a support).
+
+        Parameters
+        ----------
+        node : int
+            The node.
+        dofs : str or tuple of str, default ("x", "y", "theta")
+            Any of "x", "y", "theta"; all three make a clamp.
+        name : str, optional
+            The support's name in the results (default "node N").
+
+        Raises
+        ------
+        ValueError
+            If ``node`` is not a node index of the model or a dof is not a dof name.
+        """
         node = self._check_node("node", node)
         if isinstance(dofs, str):
             dofs = (dofs,)
@@ -518,16 +706,55 @@ class Model:
             self._support_names[node] = str(name)
 
     def pin(self, node: int, name: str | None = None) -> None:
-        """Fix x and y of ``node``; the rotation stays free. ``name`` as in :meth:`fix`."""
+        """Pin a node: fix its x and y; its rotation stays free.
+
+        Parameters
+        ----------
+        node : int
+            The node.
+        name : str, optional
+            The support's name in the results, as in :meth:`fix`.
+
+        Raises
+        ------
+        ValueError
+            If ``node`` is not a node index of the model.
+        """
         self.fix(node, ("x", "y"), name=name)
 
     def support_name(self, node: int) -> str:
-        """The name of the support at ``node`` in the results: the one given to :meth:`fix` or
-        :meth:`pin` (a model file gives the node reference of ``[[supports]]``), else "node N"."""
+        """The name of the support at a node in the results.
+
+        Parameters
+        ----------
+        node : int
+            The node.
+
+        Returns
+        -------
+        str
+            The name given to :meth:`fix` or :meth:`pin` (a model file gives the node reference of
+            ``[[supports]]``), else "node N".
+        """
         return self._support_names.get(int(node), f"node {int(node)}")
 
     def add_point_mass(self, node: int, mass: float = 0.0, rotary_inertia: float = 0.0) -> None:
-        """Lumped mass (kg) and rotary inertia (kg m²) at ``node``, added to the diagonal of M."""
+        """Add a lumped mass and rotary inertia at a node (to the diagonal of the mass matrix).
+
+        Parameters
+        ----------
+        node : int
+            The node.
+        mass : float, default 0.0
+            Mass (kg), >= 0.
+        rotary_inertia : float, default 0.0
+            Rotary inertia (kg m²), >= 0.
+
+        Raises
+        ------
+        ValueError
+            If ``node`` is not a node index of the model or a value is negative or not finite.
+        """
         node = self._check_node("node", node)
         for name, value in (("mass", mass), ("rotary_inertia", rotary_inertia)):
             check_finite(name, value)
@@ -537,10 +764,35 @@ class Model:
         self._point_mass[node] = (m0 + float(mass), j0 + float(rotary_inertia))
 
     def add_spring(self, node: int, dof: str, stiffness: float, other: int | None = None) -> Spring:
-        """A linear spring on ``dof`` ("x", "y" or "theta") of ``node``, of ``stiffness`` (N/m, or N m/rad
-        on θ): to the ground when ``other`` is None, else to the same dof of node ``other`` (a rotational
-        spring across a hinge: ``add_spring(a, "theta", k, other=b)`` with ``b = add_hinge(a)``). The
-        spring is unstressed in the reference configuration; its energy is part of the strain energy V."""
+        """Add a linear spring on a dof: to the ground, or to the same dof of another node.
+
+        The spring is unstressed in the reference configuration; its energy is part of the strain energy V.
+        A rotational spring across a hinge is ``add_spring(a, "theta", k, other=b)`` with
+        ``b = add_hinge(a)``.
+
+        Parameters
+        ----------
+        node : int
+            The node.
+        dof : {"x", "y", "theta"}
+            The dof.
+        stiffness : float
+            Stiffness (N/m on x or y, N m/rad on θ), >= 0.
+        other : int, optional
+            The other node; None grounds the spring.
+
+        Returns
+        -------
+        reissner.model.model.Spring
+            The spring.
+
+        Raises
+        ------
+        ValueError
+            If a node is not a node index of the model, ``dof`` is not a dof name, ``stiffness`` is
+            negative or not finite, or the spring would join a dof to itself (the same node, or hinged
+            nodes on x or y).
+        """
         node = self._check_node("node", node)
         if dof not in _DOF_INDEX:
             raise ValueError(f"dof must be one of {DOF_NAMES}, got {dof!r}")
@@ -564,9 +816,21 @@ class Model:
         return spring
 
     def spring_table(self) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
-        """Global dofs and stiffnesses of the springs: ((dofs [n1, 1], k [n1]) grounded,
-        (dofs [n2, 2], k [n2]) between two dofs). Raises ValueError for a spring between two nodes that
-        share the dof (hinged nodes share x and y)."""
+        """The global dofs and stiffnesses of the springs.
+
+        Returns
+        -------
+        grounded : tuple of numpy.ndarray
+            ``(dofs, k)`` of the grounded springs: dofs of shape (n1, 1), stiffnesses of shape (n1,) (N/m or
+            N m/rad).
+        coupled : tuple of numpy.ndarray
+            ``(dofs, k)`` of the springs between two dofs: shapes (n2, 2) and (n2,).
+
+        Raises
+        ------
+        ValueError
+            For a spring between two nodes that share the dof (hinged nodes share x and y).
+        """
         nd = self.node_dofs
         g_dofs, g_k, c_dofs, c_k = [], [], [], []
         for s in self.springs:
@@ -597,7 +861,30 @@ class Model:
         moment: float = 0.0,
         time_function: TimeFunction | None = None,
     ) -> NodalLoad:
-        """Dead force (fx, fy) (N) and moment (N m) at ``node``, times ``time_function(t)``."""
+        """Add a dead nodal load: a force and a moment of fixed direction, times a time function.
+
+        Parameters
+        ----------
+        node : int
+            The node.
+        fx, fy : float, default 0.0
+            Force components (N).
+        moment : float, default 0.0
+            Moment (N m), counter-clockwise positive.
+        time_function : TimeFunction, optional
+            The load factor f(t) (default ``Constant(1)``).
+
+        Returns
+        -------
+        reissner.model.model.NodalLoad
+            The load.
+
+        Raises
+        ------
+        ValueError
+            If ``node`` is not a node index of the model, a component is not finite, or ``time_function`` is
+            not a TimeFunction.
+        """
         node = self._check_node("node", node)
         for name, value in (("fx", fx), ("fy", fy), ("moment", moment)):
             check_finite(name, value)
@@ -613,9 +900,33 @@ class Model:
         moment: float = 0.0,
         time_function: TimeFunction | None = None,
     ) -> FollowerLoad:
-        """A force (fx, fy) (N) that turns with the cross-section of ``node`` (its value at θ = 0), times
-        ``time_function(t)``. A follower moment (N m) is the same as a dead moment in the plane (a rotation
-        does not change it) and is added as a dead nodal moment."""
+        """Add a follower force: a nodal force that turns with the cross-section of its node.
+
+        F(t) = f(t)·R(θ_node)·(fx, fy). A follower moment is the same as a dead moment in the plane (a
+        rotation does not change it) and is added as a dead nodal moment.
+
+        Parameters
+        ----------
+        node : int
+            The node.
+        fx, fy : float, default 0.0
+            Force components at θ = 0 (N).
+        moment : float, default 0.0
+            Moment (N m), added as a dead nodal moment.
+        time_function : TimeFunction, optional
+            The load factor f(t) (default ``Constant(1)``).
+
+        Returns
+        -------
+        reissner.model.model.FollowerLoad
+            The load.
+
+        Raises
+        ------
+        ValueError
+            If ``node`` is not a node index of the model, a component is not finite, or ``time_function`` is
+            not a TimeFunction.
+        """
         node = self._check_node("node", node)
         for name, value in (("fx", fx), ("fy", fy), ("moment", moment)):
             check_finite(name, value)
@@ -629,8 +940,30 @@ class Model:
     def add_distributed_load(
         self, member: str, qx: float = 0.0, qy: float = 0.0, time_function: TimeFunction | None = None
     ) -> DistributedLoad:
-        """Dead load (qx, qy) per reference length (N/m) on every element of ``member`` (consistent nodal
-        forces: half of q·L_e to each end of a linear element)."""
+        """Add a dead distributed load on every element of a member.
+
+        Consistent nodal forces: half of q·L_e to each end of a linear element.
+
+        Parameters
+        ----------
+        member : str
+            The member's name.
+        qx, qy : float, default 0.0
+            Load per reference length (N/m).
+        time_function : TimeFunction, optional
+            The load factor f(t) (default ``Constant(1)``).
+
+        Returns
+        -------
+        reissner.model.model.DistributedLoad
+            The load.
+
+        Raises
+        ------
+        ValueError
+            If there is no member of that name, a component is not finite, or ``time_function`` is not a
+            TimeFunction.
+        """
         self.member(member)
         for name, value in (("qx", qx), ("qy", qy)):
             check_finite(name, value)
@@ -640,18 +973,54 @@ class Model:
         return load
 
     def set_gravity(self, gx: float = 0.0, gy: float = -9.81) -> None:
-        """Uniform gravitational acceleration (m/s²) acting on members (ρA) and point masses. Its potential
-        is part of the total energy (``energy_gravity``), not of the external work. Its datum is the
-        reference configuration: V_g = −f_g·(q − q_ref) (J), with f_g the consistent nodal gravity forces
-        and q_ref the reference positions (zero rotations), so V_g = 0 in the reference configuration and
-        falls as the mass moves along g."""
+        """Set a uniform gravitational acceleration, acting on the members (ρA) and point masses.
+
+        Its potential is part of the total energy (``energy_gravity``), not of the external work. Its datum
+        is the reference configuration: V_g = −f_g·(q − q_ref) (J), with f_g the consistent nodal gravity
+        forces and q_ref the reference positions (zero rotations), so V_g = 0 in the reference configuration
+        and falls as the mass moves along g.
+
+        Parameters
+        ----------
+        gx, gy : float
+            Acceleration components (m/s²); default (0, −9.81).
+
+        Raises
+        ------
+        ValueError
+            If a component is not finite.
+        """
         check_finite("gx", gx)
         check_finite("gy", gy)
         self.gravity = (float(gx), float(gy))
 
     def prescribe(self, node: int, dof: str, time_function: TimeFunction, value: float = 1.0) -> Prescribed:
-        """Prescribed motion: ``dof`` ("x", "y" or "theta") of ``node`` is its reference value plus
-        ``value · time_function(t)`` (m or rad). The reaction and the work it does are reported."""
+        """Prescribe the motion of a dof: its reference value plus ``value · time_function(t)``.
+
+        The reaction and the work it does are reported.
+
+        Parameters
+        ----------
+        node : int
+            The node.
+        dof : {"x", "y", "theta"}
+            The dof.
+        time_function : TimeFunction
+            The history f(t).
+        value : float, default 1.0
+            Amplitude (m or rad).
+
+        Returns
+        -------
+        reissner.model.model.Prescribed
+            The prescribed motion.
+
+        Raises
+        ------
+        ValueError
+            If ``node`` is not a node index of the model, ``dof`` is not a dof name, ``value`` is not finite,
+            ``time_function`` is missing or not a TimeFunction, or the dof is already prescribed.
+        """
         node = self._check_node("node", node)
         if dof not in _DOF_INDEX:
             raise ValueError(f"dof must be one of {DOF_NAMES}, got {dof!r}")
@@ -666,7 +1035,22 @@ class Model:
         return p
 
     def set_initial_velocity(self, node: int, vx: float = 0.0, vy: float = 0.0, omega: float = 0.0) -> None:
-        """Initial velocity (m/s) and angular velocity (rad/s) of ``node``."""
+        """Set the initial velocity of a node; the other nodes start at rest.
+
+        Parameters
+        ----------
+        node : int
+            The node.
+        vx, vy : float, default 0.0
+            Velocity (m/s).
+        omega : float, default 0.0
+            Angular velocity (rad/s).
+
+        Raises
+        ------
+        ValueError
+            If ``node`` is not a node index of the model or a value is not finite.
+        """
         node = self._check_node("node", node)
         for name, value in (("vx", vx), ("vy", vy), ("omega", omega)):
             check_finite(name, value)
@@ -674,14 +1058,23 @@ class Model:
 
     @property
     def initial_velocities(self) -> dict[int, tuple[float, float, float]]:
-        """Node → (vx, vy, ω) (m/s, rad/s) of the nodes given an initial velocity (the others start at
-        rest)."""
+        """Node → (vx, vy, ω) (m/s, rad/s) of the nodes given an initial velocity.
+
+        The other nodes start at rest.
+        """
         return dict(self._v0)
 
     def initial_velocity_conflicts(self) -> list[tuple[str, int, float, int, float]]:
-        """Hinged nodes given different initial velocities on a dof they share (x or y): one
-        ``(dof, node_a, value_a, node_b, value_b)`` per pair, node_a the first node of the group given a
-        velocity. Hinged nodes may differ in ω (each keeps its own θ)."""
+        """Hinged nodes given different initial velocities on a dof they share (x or y).
+
+        Hinged nodes may differ in ω (each keeps its own θ).
+
+        Returns
+        -------
+        list of tuple
+            One ``(dof, node_a, value_a, node_b, value_b)`` per pair (velocities in m/s), node_a the first
+            node of the group given a velocity; empty when there is none.
+        """
         if not self._hinges or not self._v0:
             return []
         nd = self.node_dofs
@@ -703,8 +1096,11 @@ class Model:
 
     @property
     def connectivity(self) -> np.ndarray:
-        """(n_elements, 2) node indices of the 2-node segments. A segment is a linear element, or one of
-        the p pieces between consecutive nodes of an element of order p (see ``higher_order_groups``)."""
+        """(n_elements, 2) node indices of the 2-node segments.
+
+        A segment is a linear element, or one of the p pieces between consecutive nodes of an element of
+        order p (see ``higher_order_groups``).
+        """
         return np.array(self._conn, dtype=np.int64).reshape(-1, 2)
 
     @property
@@ -729,7 +1125,14 @@ class Model:
         return bool(self._ho)
 
     def higher_order_groups(self) -> list[HigherOrderGroup]:
-        """One :class:`HigherOrderGroup` per order p > 1 present, elements in member order."""
+        """The elements of order p > 1, one group per order present.
+
+        Returns
+        -------
+        list of reissner.model.model.HigherOrderGroup
+            One group per order p > 1, elements in member order: node table (ne, p+1), reference
+            orientations (ne, p+1) (rad), the segments (ne, p) each element spans and the sections.
+        """
         groups = []
         conn, th0 = self.connectivity, self.element_theta0
         for p in ORDERS[1:]:
@@ -756,8 +1159,11 @@ class Model:
 
     @property
     def point_masses(self) -> np.ndarray:
-        """(n_dofs,) lumped diagonal mass: m on x and y, rotary inertia on θ, indexed by global dof
-        (``node_dofs``; not 3 per node once a hinge shares dofs). Per node: ``point_mass_table``."""
+        """(n_dofs,) lumped diagonal mass: m (kg) on x and y, rotary inertia (kg m²) on θ.
+
+        Indexed by global dof (``node_dofs``; not 3 per node once a hinge shares dofs). Per node:
+        ``point_mass_table``.
+        """
         diag = np.zeros(self.n_dofs)
         nd = self.node_dofs
         for n, (m, j) in self._point_mass.items():
@@ -774,7 +1180,15 @@ class Model:
         return table
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """(q0, v0), each (n_dofs,): reference positions with zero rotation, and the initial velocities."""
+        """The initial state: reference positions with zero rotation, and the initial velocities.
+
+        Returns
+        -------
+        q0 : numpy.ndarray, shape (n_dofs,)
+            Positions (m) and rotations (rad, zero) by global dof.
+        v0 : numpy.ndarray, shape (n_dofs,)
+            Velocities (m/s, rad/s) by global dof.
+        """
         nd = self.node_dofs
         q0 = np.zeros(self.n_dofs)
         q0[nd[:, 0]] = self.reference_positions[:, 0]
@@ -785,7 +1199,14 @@ class Model:
         return q0, v0
 
     def validate(self) -> None:
-        """Raise ValueError if the model cannot be analysed."""
+        """Check that the model can be analysed.
+
+        Raises
+        ------
+        ValueError
+            If the model has no elements, nodes that belong to no element, a dof both fixed and prescribed,
+            a spring joining a dof to itself, or hinged nodes with conflicting initial velocities.
+        """
         if self.n_elements == 0:
             raise ValueError(f"model {self.name!r} has no elements; add a member or an element")
         used = np.zeros(self.n_nodes, dtype=bool)
@@ -801,7 +1222,13 @@ class Model:
             raise ValueError(_velocity_conflict_message(dof, a, va, b, vb))
 
     def member_mass(self) -> float:
-        """Translational mass of the members (kg): Σ ρA·L over the segments."""
+        """The translational mass of the members.
+
+        Returns
+        -------
+        float
+            Σ ρA·L over the segments (kg).
+        """
         xy = self.reference_positions
         conn = self.connectivity
         lengths = np.hypot(*(xy[conn[:, 1]] - xy[conn[:, 0]]).T)
@@ -809,15 +1236,38 @@ class Model:
         return float(lengths @ rhoA)
 
     def point_mass_total(self) -> float:
-        """Sum of the lumped masses (kg), counted per node (not from the per-dof ``point_masses``, whose
-        numbering is not 3 per node once hinged nodes share their x and y)."""
+        """The sum of the lumped masses.
+
+        Counted per node (not from the per-dof ``point_masses``, whose numbering is not 3 per node once
+        hinged nodes share their x and y).
+
+        Returns
+        -------
+        float
+            The lumped mass (kg).
+        """
         return float(self.point_mass_table[:, 0].sum())
 
     def total_mass(self) -> float:
-        """Translational mass (kg): members plus point masses."""
+        """The translational mass: members plus point masses.
+
+        Returns
+        -------
+        float
+            The mass (kg).
+        """
         return self.member_mass() + self.point_mass_total()
 
     def summary(self) -> dict:
+        """A plain-data summary of the model, as the command line prints it.
+
+        Returns
+        -------
+        dict
+            Name; numbers of nodes, elements, dofs and free dofs; member names; total, member and point
+            masses (kg); supports (node → fixed dofs); numbers of hinges, loads, prescribed dofs, springs
+            and initial velocities; gravity (m/s²).
+        """
         return {
             "name": self.name,
             "nodes": self.n_nodes,

@@ -80,7 +80,7 @@ class Section:
         rho : float, default 0.0
             Density (kg/m³), >= 0.
         shear_factor : float, default 1.0
-            Shear correction factor (5/6 for a rectangle), > 0.
+            Shear correction factor (dimensionless; 5/6 for a rectangle), > 0.
 
         Returns
         -------

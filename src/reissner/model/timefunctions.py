@@ -40,8 +40,20 @@ class TimeFunction:
         raise NotImplementedError
 
     def limit(self, t, side: int):
-        """The one-sided limit at t from the left (side < 0) or the right (side > 0); f(t) for side 0 and
-        for continuous functions."""
+        """The one-sided limit of the load factor at ``t``.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Time (s); arrays broadcast.
+        side : int
+            < 0 the limit from the left, > 0 from the right, 0 the value ``f(t)``.
+
+        Returns
+        -------
+        float or numpy.ndarray
+            The limit (dimensionless), shaped as ``t``; ``f(t)`` for a continuous function.
+        """
         return self(t)
 
     def to_dict(self) -> dict:
