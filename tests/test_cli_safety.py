@@ -188,16 +188,16 @@ def test_long_library_message_is_cut(tmp_path, capsys):
 
 # =========================================================================================== environment
 def test_disk_full_is_a_named_failure(tmp_path, capsys, monkeypatch):
-    from reissner.io.netcdf import NetCDFWriter
+    from reissner.io.netcdf import _RecordFile
 
-    write = NetCDFWriter.write
+    write = _RecordFile.write
 
-    def full(self, record):
-        if self.n_written >= 3:
+    def full(self, first, records):  # the disk fills after 3 records
+        if first + len(records) > 3:
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-        write(self, record)
+        write(self, first, records)
 
-    monkeypatch.setattr(NetCDFWriter, "write", full)
+    monkeypatch.setattr(_RecordFile, "write", full)
     out = tmp_path / "o"
     code, _, err = cli(capsys, "run", model(tmp_path, SHORT), "--out", out, "--no-plots", "-q")
     assert code == EXIT_FAILED

@@ -129,6 +129,8 @@ def _cli():
 def _model_file(tmp_path):
     text = (EXAMPLES / "flying_spaghetti.toml").read_text()
     text = text.replace("dt = 0.1", "dt = 0.002").replace("save_every = 1", "save_every = 5")
+    # 30 000 steps, about a second: still running when the test kills it
+    text = text.replace("t_end = 15.0", "t_end = 60.0")
     path = tmp_path / "long.toml"
     path.write_text(text)
     return path

@@ -34,7 +34,17 @@ def energy_scale(*magnitudes: float) -> float:
     return float(max(magnitudes + (_TINY,)))
 
 
-__all__ = ["energy_scale", "ENERGY_SCALE_TERMS", "StepRecord", "Result", "Sink", "SCALAR_VARIABLES", "UNITS"]
+__all__ = [
+    "energy_scale",
+    "ENERGY_SCALE_TERMS",
+    "StepRecord",
+    "RecordBlock",
+    "write_block",
+    "Result",
+    "Sink",
+    "SCALAR_VARIABLES",
+    "UNITS",
+]
 
 #: Per-step scalar series, in output order.
 SCALAR_VARIABLES = (
@@ -120,8 +130,57 @@ class StepRecord:
     hinge_forces: np.ndarray | None = None
 
 
+@dataclass(frozen=True)
+class RecordBlock:
+    """The records of n consecutive saved steps as arrays (axis 0: the record), what the compiled loop
+    hands its sinks per chunk instead of n :class:`StepRecord` (:func:`write_block`).
+
+    step [n] (int64); time [n] (s); q, v [n, n_nodes, 3]; resultants [n, n_elements, 3]; scalars: each
+    name of :data:`SCALAR_VARIABLES` [n]; reactions [n, n_nodes, 3] or None; support_forces
+    [n, n_supports, 3]; hinge_forces [n, n_hinges, 2]: the fields of :class:`StepRecord`, stacked."""
+
+    step: np.ndarray
+    time: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    resultants: np.ndarray
+    scalars: dict[str, np.ndarray]
+    reactions: np.ndarray | None
+    support_forces: np.ndarray
+    hinge_forces: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.step.shape[0])
+
+    def record(self, i: int) -> StepRecord:
+        """Record i of the block as a :class:`StepRecord` (its arrays are views of the block's)."""
+        return StepRecord(
+            step=int(self.step[i]),
+            time=float(self.time[i]),
+            q=self.q[i],
+            v=self.v[i],
+            resultants=self.resultants[i],
+            scalars={k: float(x[i]) for k, x in self.scalars.items()},
+            reactions=None if self.reactions is None else self.reactions[i],
+            support_forces=self.support_forces[i],
+            hinge_forces=self.hinge_forces[i],
+        )
+
+
+def write_block(sink: Sink, block: RecordBlock) -> None:
+    """Give ``block`` to ``sink``: its ``write_block`` if it has one, else ``write`` per record, in order."""
+    method = getattr(sink, "write_block", None)
+    if method is not None:
+        method(block)
+        return
+    for i in range(len(block)):
+        sink.write(block.record(i))
+
+
 class Sink(Protocol):
-    """Receives records during a run. ``open`` once, ``write`` per saved step, ``close`` at the end."""
+    """Receives records during a run. ``open`` once, ``write`` per saved step, ``close`` at the end. A
+    sink may also define ``write_block(block)`` (a :class:`RecordBlock`), which then receives the records
+    of the compiled loop a chunk at a time (:func:`write_block`); it must store what ``write`` would."""
 
     def open(self, info: dict) -> None: ...
 
@@ -158,6 +217,12 @@ class Result:
         self._records.append(record)
         if self.keep is not None and len(self._records) > self.keep:
             del self._records[0]
+
+    def write_block(self, block: RecordBlock) -> None:
+        first = 0 if self.keep is None else max(0, len(block) - self.keep)  # those kept only
+        self._records.extend(block.record(i) for i in range(first, len(block)))
+        if self.keep is not None and len(self._records) > self.keep:
+            del self._records[: len(self._records) - self.keep]
 
     def close(self, status: str, message: str = "") -> None:
         self.status, self.message = status, message

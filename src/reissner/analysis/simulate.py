@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from reissner.analysis.checkpoint import Checkpoint, model_fingerprint
-from reissner.analysis.result import Result, Sink, StepRecord, energy_scale
+from reissner.analysis.result import RecordBlock, Result, Sink, StepRecord, energy_scale, write_block
 from reissner.assembly.assembler import Assembly
 from reissner.assembly.compiled import compiled_model
 from reissner.assembly.hinges import support_forces, support_table
@@ -137,6 +137,71 @@ class _Accounting:
         momenta = asm.momenta(state.q, state.v)
         return self.make_record(step, state, newton_iterations, T, V, Vg, momenta, asm.resultants(state.q))
 
+    def make_block(self, steps, times, its, sc, sums, q, v, resultants, raw, hinges) -> RecordBlock:
+        """The records of n saved steps of the compiled loop, each as :meth:`make_record` makes it (the
+        same floating-point operations, element by element): steps, times (s), its [n]; sc [n, 6] (T, V,
+        V_g (J), P_x, P_y (kg m/s), H (kg m²/s)); sums [n, 4] (W, W_r, D_α, D_β (J)) after each step; q,
+        v, raw (reactions) [n, n_dofs]; resultants [n, ne, 3]; hinges [n, n_hinges, 2] (N) or None. The
+        arrays given are not kept (the block's are new)."""
+        asm = self.asm
+        T, V, Vg, px, py, h = (np.array(sc[:, j], dtype=float) for j in range(6))
+        work, work_r, d_alpha, d_beta = (np.array(sums[:, j], dtype=float) for j in range(4))
+        D = d_alpha + d_beta
+        E = T + V + Vg
+        residual = E - self.e0 - work - work_r + D
+        terms = np.max([np.abs(T), np.abs(V), np.abs(Vg), np.abs(work), np.abs(work_r), D], axis=0)
+        scale = np.maximum(np.maximum.accumulate(terms), energy_scale(self._scale))  # the running scale
+        if len(scale):
+            if not self._warned:
+                grew = np.flatnonzero(residual > self.ENERGY_GROWTH_WARNING * scale)
+                if grew.size:
+                    i = int(grew[0])
+                    self._warn(float(residual[i]), float(times[i]), float(scale[i]))
+            self._scale = float(scale[-1])
+        n = len(steps)
+        if hinges is None:
+            hinges = np.full((n, len(asm.model.hinges), 2), np.nan)
+        scalars = {
+            "energy_kinetic": T,
+            "energy_strain": V,
+            "energy_gravity": Vg,
+            "energy_total": E,
+            "work_external": work,
+            "work_reactions": work_r,
+            "dissipation": D,
+            "dissipation_alpha": d_alpha,
+            "dissipation_beta": d_beta,
+            "energy_balance_residual": residual,
+            "momentum_x": px,
+            "momentum_y": py,
+            "angular_momentum": h,
+            "newton_iterations": np.asarray(its, dtype=float),
+        }
+        return RecordBlock(
+            step=np.asarray(steps, dtype=np.int64),
+            time=np.asarray(times, dtype=float),
+            q=asm.nodal(q),
+            v=asm.nodal(v),
+            resultants=np.array(resultants, dtype=float),
+            scalars=scalars,
+            reactions=asm.nodal_forces(raw),
+            support_forces=support_forces(asm, raw),
+            hinge_forces=np.array(hinges, dtype=float),
+        )
+
+    def _warn(self, residual: float, t: float, scale: float) -> None:
+        self._warned = True
+        log.warning(
+            "energy balance residual %.3g J at t = %.6g s is %.0f %% of the energy scale %.3g J: the "
+            "scheme %s created energy (not energy-stable on this model and step; an energy-conserving "
+            "or energy-decaying scheme, or a smaller dt, avoids it)",
+            residual,
+            t,
+            100 * residual / scale,
+            scale,
+            self.scheme or "in use",
+        )
+
     def make_record(self, step, state, newton_iterations, T, V, Vg, momenta, resultants) -> StepRecord:
         """The record of ``state`` from its energies (J), momenta (Px, Py, H) and resultants [ne, 3], with
         the running sums as they are now."""
@@ -150,17 +215,7 @@ class _Accounting:
             self._scale, abs(T), abs(V), abs(Vg), abs(self.work), abs(self.work_reactions), D
         )
         if not self._warned and residual > self.ENERGY_GROWTH_WARNING * self._scale:
-            self._warned = True
-            log.warning(
-                "energy balance residual %.3g J at t = %.6g s is %.0f %% of the energy scale %.3g J: the "
-                "scheme %s created energy (not energy-stable on this model and step; an energy-conserving "
-                "or energy-decaying scheme, or a smaller dt, avoids it)",
-                residual,
-                state.t,
-                100 * residual / self._scale,
-                self._scale,
-                self.scheme or "in use",
-            )
+            self._warn(residual, state.t, self._scale)
         scalars = {
             "energy_kinetic": T,
             "energy_strain": V,
@@ -226,6 +281,7 @@ def simulate(
     keep_in_memory: int | None = None,
     output_warning_bytes: float = 2e9,
     batched: bool = True,
+    poll: str = "step",
 ) -> Result:
     """Integrate ``model`` from ``t_start`` to ``t_end`` (s) with constant step ``dt`` (s).
 
@@ -250,12 +306,18 @@ def simulate(
 
     Speed: a scheme with a compiled form (:meth:`Integrator.compiled`; every registry scheme's step on a
     banded system of beam elements of order 1–3, springs, point masses and follower loads) runs in the
-    compiled loop of :mod:`reissner.solvers.driver`, in chunks of up to 256 steps (fewer on large
-    models: about 10 ms of work) per call, the records of saved steps computed there too; callbacks,
-    records, checkpoints and stop requests then follow step by step as above. A step that fails in a
+    compiled loop of :mod:`reissner.solvers.driver`, in chunks of up to 1024 steps (fewer on large
+    models: at most 2^15 dofs × steps, about 20 ms of work) per call, the records of saved steps computed
+    there too; the sinks then receive a chunk's records as one
+    :class:`~reissner.analysis.result.RecordBlock` (``write_block``, or ``write`` per record for a sink
+    without it), checkpoints and stop requests follow step by step as above. A step that fails in a
     chunk, and the rest of its output interval, take the scheme's :meth:`~Integrator.step` (cut-back,
-    continuation). ``batched=False`` runs chunks of one step. ``Result.info["batched_steps"]`` counts the
-    steps taken in the compiled loop. ``Result.info["wall_time"]`` (s) is the stepping's wall time;
+    continuation). ``batched=False`` runs chunks of one step. ``poll="chunk"`` calls ``progress`` and
+    ``should_stop`` after the last step of each chunk only (and after every step outside the compiled
+    loop): a stop request is then honoured within a chunk, and a run with a record every step spends no
+    Python per step (``"step"``, the default: after every step). ``Result.info["batched_steps"]`` counts
+    the steps taken in the compiled loop. ``Result.info["wall_time"]`` (s) is the stepping's wall time,
+    records and sinks included, ``info["chunk_time"]`` the part inside the compiled loop's calls;
     preparing the compiled loop before it (its buffers, and the entry kernel compiled or loaded from numba's
     cache) is ``info["compile_time"]``, and ``info["compiled"]`` says whether it compiled.
     """
@@ -370,6 +432,7 @@ def simulate(
     )
     wall0 = _time.perf_counter()
     timing = {"compile_time": 0.0, "compiled": False}
+    chunk_time = [0.0]  # seconds inside the compiled loop's calls (ChunkRunner.run)
     last_saved = first_step - 1
     cutbacks: list[tuple[float, int]] = []
 
@@ -404,6 +467,7 @@ def simulate(
     def finish(status: str, message: str) -> Result:
         result.info.update(_counters(iterations, wall0, assembly))
         result.info.update(timing)
+        result.info["chunk_time"] = chunk_time[0]
         result.info["cutbacks"] = len(cutbacks)
         result.info["cutback_log"] = cutbacks
         result.info["batched_steps"] = n_batched
@@ -434,14 +498,41 @@ def simulate(
         if progress is not None:
             progress(step, n_steps, t, its, np.nan if rec is None else rec.scalars["energy_total"])
         if should_stop is not None and step < n_steps and should_stop():
-            save_checkpoint()
-            message = (
-                f"interrupted after step {step} at t = {t:.6g} s; the last saved step is "
-                f"{snapshot['step']} (t = {snapshot['state'].t:.6g} s)"
-            )
-            log.warning(message)
-            return finish("interrupted", message)
+            return interrupted(step, t)
         return None
+
+    def interrupted(step: int, t: float) -> Result:
+        """Stop after ``step`` (ending at t (s)) on request: checkpoint the last saved step, close."""
+        save_checkpoint()
+        message = (
+            f"interrupted after step {step} at t = {t:.6g} s; the last saved step is "
+            f"{snapshot['step']} (t = {snapshot['state'].t:.6g} s)"
+        )
+        log.warning(message)
+        return finish("interrupted", message)
+
+    def take_snapshot(r: int, k: int, first: int) -> None:
+        """The snapshot (what a checkpoint saves) of the chunk's saved step first + k, record row r of
+        the compiled loop's buffers; the accounting and counters are set to that step."""
+        nonlocal last_saved
+        iterations.restore(chunks.cnt[k])
+        acc.sync(chunks.sums_out[k], chunks.rec_r[r].copy())
+        st = _state(
+            float(chunks.times[k + 1]),
+            chunks.rec_q[r].copy(),
+            chunks.rec_v[r].copy(),
+            chunks.rec_a[r],
+            state,
+            chunks.rec_lo[r],
+        )
+        last_saved = first + k
+        snapshot.update(
+            step=last_saved,
+            state=st,
+            sums=acc.sums(),
+            reactions=acc.reactions,
+            iterations=iterations.as_array(),
+        )
 
     def grid(k: int) -> float:
         """Time of step k's end (s): t_start + k·dt from k, the last exactly t_end."""
@@ -456,7 +547,9 @@ def simulate(
         timing.update(compile_time=seconds, compiled=compiled)
         if compiled:
             log.info("compiled the step kernels of %s in %.1f s (numba caches them)", integrator, seconds)
-    every_step = progress is not None or should_stop is not None  # callbacks see every step
+    if poll not in ("step", "chunk"):
+        raise ValueError(f"poll must be 'step' or 'chunk', got {poll!r}")
+    every_step = progress is not None or should_stop is not None  # callbacks see every step (or chunk)
     # Schemes whose state carries the loads (the Newmark family's accelerations) are told of a load jump
     # at a time node (Integrator.at_jump); a chunk then ends at the node.
     watch_jumps = type(integrator).at_jump is not Integrator.at_jump and _has_jumps(assembly)
@@ -482,42 +575,65 @@ def simulate(
         lo = np.array(state.extra["q_lo"], dtype=float) if "q_lo" in state.extra else None
         sums = np.array([acc.work, acc.work_reactions, acc.d_alpha, acc.d_beta])
         total0, fact0, batched0 = iterations.total, assembly.system.n_factorizations, n_batched
+        t_chunk = _time.perf_counter()
         done, status, _ = chunks.run(q, v, a, state.t, first, count, sums, iterations.as_array(), q_lo=lo)
-        r = 0
-        for k in range(done) if every_step else _saved_in(first, done, save_every, n_steps):
-            step, its, t = first + k, int(chunks.its[k]), float(chunks.times[k + 1])
-            saved = step % save_every == 0 or step == n_steps
+        chunk_time[0] += _time.perf_counter() - t_chunk
+        ks = np.array(_saved_in(first, done, save_every, n_steps), dtype=np.int64)  # rows of rec_*
+        end, stop = done, False  # the steps concluded: all, or up to a stop request
+        if every_step:  # the callbacks see every step, in order, before its chunk's records are written
+            energy = np.full(done, np.nan)
+            sc = chunks.rec_sc
+            energy[ks] = sc[: ks.size, 0] + sc[: ks.size, 1] + sc[: ks.size, 2]  # E as make_record sums it
+            its_list, times_list, energy_list = (
+                chunks.its[:done].tolist(),
+                chunks.times.tolist(),
+                energy.tolist(),
+            )
+            for k in range(done) if poll == "step" else range(max(done - 1, 0), done):
+                step = first + k
+                if progress is not None:
+                    progress(step, n_steps, times_list[k + 1], its_list[k], energy_list[k])
+                if should_stop is not None and step < n_steps and should_stop():
+                    end, stop = k + 1, True
+                    break
+        n_rec = int(np.count_nonzero(ks < end))
+        # a checkpoint (a multiple of save_every: a saved step) needs the records up to it in the sinks
+        at = (first + ks[:n_rec]) % checkpoint_every == 0 if checkpoint_every else np.zeros(n_rec, dtype=bool)
+        rows = (np.flatnonzero(at) + 1).tolist()
+        r0 = 0
+        for r1 in [*rows, n_rec] if n_rec else []:
+            if r1 > r0:
+                sl = slice(r0, r1)
+                block = acc.make_block(
+                    first + ks[sl],
+                    chunks.times[ks[sl] + 1],
+                    chunks.its[ks[sl]],
+                    chunks.rec_sc[sl],
+                    chunks.sums_out[ks[sl]],
+                    chunks.rec_q[sl],
+                    chunks.rec_v[sl],
+                    chunks.rec_res[sl],
+                    chunks.rec_r[sl],
+                    chunks.rec_h[sl] if chunks.rec_h.shape[1] else None,
+                )
+                for s in all_sinks:
+                    write_block(s, block)
+                take_snapshot(r1 - 1, int(ks[r1 - 1]), first)
+                r0 = r1
+            if r1 in rows:
+                save_checkpoint()
+        k = end - 1
+        if end:
             iterations.restore(chunks.cnt[k])
             assembly.system.n_factorizations = fact0 + iterations.total - total0
-            acc.sync(
-                chunks.sums_out[k],
-                chunks.rec_r[r].copy() if saved else None,
-                chunks.rec_h[r].copy() if saved and chunks.rec_h.shape[1] else None,
-            )
-            n_batched = batched0 + k + 1
-
-            def saved_step(r=r, step=step, its=its, t=t):
-                st = _state(
-                    t,
-                    chunks.rec_q[r].copy(),
-                    chunks.rec_v[r].copy(),
-                    chunks.rec_a[r],
-                    state,
-                    chunks.rec_lo[r],
-                )
-                T, V, Vg, px, py, h = chunks.rec_sc[r, :6]
-                return st, acc.make_record(step, st, its, T, V, Vg, (px, py, h), chunks.rec_res[r].copy())
-
-            stopped = conclude(step, its, t, saved_step)
-            if stopped is not None:
-                return k + 1, False, stopped
-            r += saved
+            n_batched = batched0 + end
+        if stop:
+            saved = bool(n_rec) and int(ks[n_rec - 1]) == k
+            acc.sync(chunks.sums_out[k], chunks.rec_r[n_rec - 1].copy() if saved else None)
+            return end, False, interrupted(first + k, float(chunks.times[k + 1]))
         if done:
             state = _state(float(chunks.times[done]), q, v, a, state, lo)
-            iterations.restore(chunks.cnt[done - 1])
-            assembly.system.n_factorizations = fact0 + iterations.total - total0
             acc.sync(sums, chunks.data.state[REACT].copy())
-            n_batched = batched0 + done
         return done, status >= 0, None
 
     n_batched = 0
@@ -584,8 +700,9 @@ def _saved_in(first: int, done: int, save_every: int, n_steps: int) -> list[int]
 
 
 #: Chunks of up to this many steps, and of at most about this many dofs times steps (so that a chunk
-#: takes ~10 ms at any size and a stop request is honoured promptly).
-_MAX_CHUNK, _CHUNK_DOF_STEPS = 256, 2**15
+#: takes ~20 ms at any size and a stop request is honoured promptly). 1024 rather than 256: the Python
+#: per chunk (records, sinks) is then ≈ 1 µs per step of the 10-element flying beam.
+_MAX_CHUNK, _CHUNK_DOF_STEPS = 1024, 2**15
 
 
 def _chunk_runner(integrator, assembly, newton, t_start, dt, t_end, n_steps, save_every, batched):

@@ -396,20 +396,20 @@ class Assembly:
         return -float(self.gravity_force @ (q - self.q0))
 
     def nodal(self, q: np.ndarray) -> np.ndarray:
-        """Nodal view [n_nodes, 3] (x, y, θ per node) of a global vector q [n_dofs]."""
-        return q[self.node_dofs]
+        """Nodal view [..., n_nodes, 3] (x, y, θ per node) of global vectors q [..., n_dofs]."""
+        return q[..., self.node_dofs]
 
     def nodal_forces(self, f: np.ndarray) -> np.ndarray:
-        """Nodal view [n_nodes, 3] of a global force vector: a dof shared by hinged nodes is reported at the
-        first of them (so that the nodal values sum to the global ones)."""
-        out = f[self.node_dofs]
+        """Nodal view [..., n_nodes, 3] of global force vectors f [..., n_dofs]: a dof shared by hinged
+        nodes is reported at the first of them (so that the nodal values sum to the global ones)."""
+        out = f[..., self.node_dofs]
         repeated = getattr(self, "_repeated_dofs", None)
         if repeated is None:  # built once: np.unique per call cost 5 µs of a 40 µs P1 step at N = 10
             first = np.zeros(self.node_dofs.shape, dtype=bool)
             _, idx = np.unique(self.node_dofs.ravel(), return_index=True)
             first.ravel()[idx] = True
             repeated = self._repeated_dofs = ~first
-        out[repeated] = 0.0
+        out[..., repeated] = 0.0
         return out
 
     # ---------------------------------------------------------------------------------- forces

@@ -151,15 +151,16 @@ def support_table(model) -> list[dict]:
 
 def support_forces(assembly: Assembly, reactions: np.ndarray | None) -> np.ndarray:
     """The force (x, y) (N) and moment (N m) each support of :func:`support_table` exerts on the
-    structure [n_supports, 3]: the scheme's reactions [n_dofs] on its constrained dofs; NaN on the dofs it
-    does not constrain (a pin has no moment), and everywhere when ``reactions`` is None."""
+    structure [..., n_supports, 3]: the scheme's reactions [..., n_dofs] on its constrained dofs; NaN on the
+    dofs it does not constrain (a pin has no moment), and everywhere [n_supports, 3] when ``reactions`` is
+    None."""
     table = _supports(assembly)
-    out = np.full((len(table), 3), np.nan)
     if reactions is None:
-        return out
+        return np.full((len(table), 3), np.nan)
+    out = np.full((*np.shape(reactions)[:-1], len(table), 3), np.nan)
     for i, (node, ks) in enumerate(table):
         for k in ks:
-            out[i, k] = reactions[assembly.node_dofs[node, k]]
+            out[..., i, k] = reactions[..., assembly.node_dofs[node, k]]
     return out
 
 

@@ -8,7 +8,9 @@ file cannot style, hide or rewrite what the terminal shows.
 from __future__ import annotations
 
 import logging
+import math
 import re
+import time
 
 import numpy as np
 from rich.console import Console
@@ -86,6 +88,8 @@ class RunProgress:
         starting = "– (compiling the step kernels on first use …)"
         self._task = self._progress.add_task("run", total=n_steps, t=0.0, t_end=t_end, its=0, energy=starting)
         self._energy = "–"
+        self._last_energy: float | None = None  # the latest stored step's energy (J), not yet shown
+        self._updated = -float("inf")  # when the bar was last updated (time.monotonic)
 
     def __enter__(self) -> RunProgress:
         self._progress.start()
@@ -94,9 +98,20 @@ class RunProgress:
     def __exit__(self, *exc) -> None:
         self._progress.stop()
 
+    #: The bar is updated at most this often (s), and at the last step: the display refreshes at 10 Hz, and
+    #: an update per step (≈ 10 µs) cost half the time of a step of the 10-element flying beam.
+    UPDATE_EVERY = 0.05
+
     def __call__(self, step: int, n_steps: int, t: float, iterations: int, energy: float) -> None:
-        if np.isfinite(energy):
-            self._energy = f"{energy:.6g} J"
+        if math.isfinite(energy):  # NaN: a step without a record
+            self._last_energy = energy
+        now = time.monotonic()
+        if step < n_steps and now - self._updated < self.UPDATE_EVERY:
+            return
+        self._updated = now
+        if self._last_energy is not None:
+            self._energy = f"{self._last_energy:.6g} J"
+            self._last_energy = None
         self._progress.update(self._task, completed=step, t=t, its=int(iterations), energy=self._energy)
 
 
@@ -134,6 +149,23 @@ class RunSummary:
         self.n_saved += 1
         self.max_residual = max(self.max_residual, abs(sc["energy_balance_residual"]))
         self._scale_terms = max(self._scale_terms, *(abs(sc[k]) for k in ENERGY_SCALE_TERMS))
+
+    def write_block(self, block) -> None:
+        """The records of a :class:`reissner.analysis.result.RecordBlock`, as :meth:`write` per record."""
+        from reissner.analysis.result import ENERGY_SCALE_TERMS
+
+        n = len(block)
+        if not n:
+            return
+        sc = block.scalars
+        if not self.n_saved:
+            self.first = {k: float(x[0]) for k, x in sc.items()}
+        self.last = {k: float(x[-1]) for k, x in sc.items()}
+        self.time = float(block.time[-1])
+        self.n_saved += n
+        self.max_residual = max(self.max_residual, float(np.max(np.abs(sc["energy_balance_residual"]))))
+        terms = max(float(np.max(np.abs(sc[k]))) for k in ENERGY_SCALE_TERMS)
+        self._scale_terms = max(self._scale_terms, terms)
 
     def close(self, status: str, message: str = "") -> None:
         self.status, self.message = status, message

@@ -410,6 +410,7 @@ def _run_dynamic(args, mf, out: Path, attrs: dict, run_summary, stdout, stderr) 
                 checkpoint_every=every,
                 resume=resume,
                 checkpoint_inputs=inputs,
+                poll="chunk",  # the bar and Ctrl-C need no Python per step
             )
     except SimulationError as exc:
         failed, result = str(exc), exc.result

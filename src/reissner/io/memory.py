@@ -94,6 +94,23 @@ class Recorder:
             return
         self.rows.append((record.time, record.step, q, v, res, sc))
 
+    def write_block(self, block) -> None:
+        """The records of a :class:`reissner.analysis.result.RecordBlock`, as :meth:`write` per record."""
+        if self.rows is None:
+            return
+        n = len(block)
+        nan = np.full(n, np.nan)
+        sc = np.stack([np.asarray(block.scalars.get(name, nan), dtype=float) for name in R.SCALARS], axis=1)
+        q, v = np.asarray(block.q, dtype=float), np.asarray(block.v, dtype=float)
+        res = np.asarray(block.resultants, dtype=float)
+        self._bytes += q.nbytes + v.nbytes + res.nbytes + sc.nbytes + 200 * n
+        if self._bytes > self.max_bytes:
+            self.rows = None
+            return
+        self.rows.extend(
+            (float(block.time[i]), int(block.step[i]), q[i], v[i], res[i], sc[i]) for i in range(n)
+        )
+
     def close(self, status: str, message: str = "") -> None:
         self.status, self.message = status, message
 

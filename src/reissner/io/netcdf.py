@@ -33,13 +33,14 @@ import os
 import signal
 import struct
 import time as _time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from reissner.analysis.result import StepRecord
+from reissner.analysis.result import RecordBlock, StepRecord
 from reissner.io import results_schema as R
 
 __all__ = [
@@ -133,6 +134,18 @@ def global_attributes(info: dict, extra: dict | None = None) -> dict[str, Any]:
 #: Records wait in memory until a sync or until they hold about this many bytes (NetCDFWriter.write).
 _PENDING_BYTES = 16 * 2**20
 
+#: The record variables the dynamic writer defines one after another (:class:`_RecordFile` writes each
+#: group as one field), and the column of the Newton iterations among the scalars (int32 in the file).
+_GROUPS = {
+    "q": [n for n, (key, _) in R.NODE_VARIABLES.items() if key == "q"],
+    "v": [n for n, (key, _) in R.NODE_VARIABLES.items() if key == "v"],
+    "res": list(R.ELEMENT_VARIABLES),
+    "scalars": [n for n in R.SCALARS if n != "newton_iterations"],
+    "supports": list(R.SUPPORT_VARIABLES),
+    "hinges": list(R.HINGE_VARIABLES),
+}
+_ITS = R.SCALARS.index("newton_iterations")
+
 
 class NetCDFWriter:
     """A :class:`reissner.analysis.result.Sink` that writes ``path`` incrementally.
@@ -160,7 +173,8 @@ class NetCDFWriter:
         self.model = model
         self.sync_every = int(sync_every)
         self.sync_seconds = float(sync_seconds)
-        self._ds = None
+        self._ds = None  # the library's dataset while the header is written (and a static file's)
+        self._rec: _RecordFile | None = None  # the dynamic file's records
         self._n = 0
         self._pending: list = []  # records not yet written to the file (write)
         self._pending_bytes = 0
@@ -178,6 +192,7 @@ class NetCDFWriter:
             self._create(info)
         else:
             self._append_after(int(step), info)
+        self._start_records()
         self.n_synced = self._n
         self._last_sync = _time.monotonic()
         log.info("streaming results to %s", self.path)
@@ -292,67 +307,121 @@ class NetCDFWriter:
         ds.sync()
         _crash_point("resume-truncated")
 
+    def _start_records(self) -> None:
+        """Hand the file from the library to :class:`_RecordFile` for the records: the header and the
+        fixed variables are written and synced; records are then appended by this process directly."""
+        self._ds.sync()
+        self._ds.close()
+        self._ds = None
+        self._rec = _RecordFile(self.path, _GROUPS)
+
     def write(self, record: StepRecord) -> None:
-        """Append one record; sync every ``sync_every`` records or ``sync_seconds``. Records wait in
-        memory until the next sync (at most ``sync_every`` of them, or about 16 MB) and are written as one
-        block per variable: a netCDF write costs ≈ 0.2 ms whatever its size (one per variable and record
-        took 6 ms per record of the 10-element flying beam, 20× its step)."""
-        if self._ds is None:
+        """Append one record (as :meth:`write_block` a block of one)."""
+        if self._rec is None:
             raise RuntimeError("NetCDFWriter.write called before open()")
-        q, v = np.array(record.q, dtype=float), np.array(record.v, dtype=float)
-        res = np.array(record.resultants, dtype=float)
         tables = tuple(
-            None if tab is None else np.array(tab, dtype=float)
+            None if tab is None else np.array(tab, dtype=float)[None]
             for tab in (record.support_forces, record.hinge_forces)
         )
         sc = record.scalars
-        scalars = tuple(sc.get(name, np.nan) for name in R.SCALARS)  # in the file's order
-        self._pending.append((record.time, record.step, q, v, res, scalars, tables))
-        self._pending_bytes += q.nbytes + v.nbytes + res.nbytes
-        self._n += 1
-        _crash_point("write")
-        self._since_sync += 1
-        now = _time.monotonic()
-        if self._since_sync >= self.sync_every or now - self._last_sync >= self.sync_seconds:
-            self.sync()
-        elif self._pending_bytes > _PENDING_BYTES:
-            self._flush()
+        self._add(
+            np.array([record.time], dtype=float),
+            np.array([record.step], dtype=np.int64),
+            np.array(record.q, dtype=float)[None],
+            np.array(record.v, dtype=float)[None],
+            np.array(record.resultants, dtype=float)[None],
+            np.array([[sc.get(name, np.nan) for name in R.SCALARS]], dtype=float),  # the file's order
+            tables,
+        )
+
+    def write_block(self, block: RecordBlock) -> None:
+        """Append the records of ``block`` (:class:`reissner.analysis.result.RecordBlock`), syncing as
+        :meth:`write` would after each of them."""
+        if self._rec is None:
+            raise RuntimeError("NetCDFWriter.write_block called before open()")
+        sc = block.scalars
+        nan = np.full(len(block), np.nan)
+        self._add(
+            np.asarray(block.time, dtype=float),
+            np.asarray(block.step, dtype=np.int64),
+            np.asarray(block.q, dtype=float),
+            np.asarray(block.v, dtype=float),
+            np.asarray(block.resultants, dtype=float),
+            np.stack([np.asarray(sc.get(name, nan), dtype=float) for name in R.SCALARS], axis=1),
+            (block.support_forces, block.hinge_forces),
+        )
+
+    def _add(self, time, step, q, v, res, scalars, tables) -> None:
+        """Records [n] to the pending ones; a sync after every ``sync_every`` records (the pending ones
+        written as one block per sync) or ``sync_seconds``. Records wait in memory until the next sync (at
+        most ``sync_every`` of them, or about 16 MB)."""
+        n, i = len(time), 0
+        while i < n:
+            j = min(n, i + self.sync_every - self._since_sync)
+            part = slice(i, j)
+            tabs = tuple(None if t is None else t[part] for t in tables)
+            self._pending.append((time[part], step[part], q[part], v[part], res[part], scalars[part], tabs))
+            self._pending_bytes += q[part].nbytes + v[part].nbytes + res[part].nbytes
+            if _CRASH_AT:
+                for _ in range(j - i):
+                    self._n += 1
+                    _crash_point("write")
+            else:
+                self._n += j - i
+            self._since_sync += j - i
+            now = _time.monotonic()
+            if self._since_sync >= self.sync_every or now - self._last_sync >= self.sync_seconds:
+                self.sync()
+            elif self._pending_bytes > _PENDING_BYTES:
+                self._flush()
+            i = j
 
     def _flush(self) -> None:
-        """Write the records waiting in memory to the file's variables (not synced)."""
+        """Write the records waiting in memory to the file (one write; not synced)."""
         if not self._pending:
             return
-        ds, rows = self._ds, self._pending
-        i0 = self._n - len(rows)
-        sl = slice(i0, i0 + len(rows))
-        ds["time"][sl] = np.array([r[0] for r in rows], dtype=float)
-        ds["step"][sl] = np.array([r[1] for r in rows])
-        q, v, res = (np.stack([r[k] for r in rows]) for k in (2, 3, 4))
-        src = {"q": q, "v": v}
-        for name, (key, col) in R.NODE_VARIABLES.items():
-            ds[name][sl, :] = src[key][:, :, col]
-        for name, col in R.ELEMENT_VARIABLES.items():
-            ds[name][sl, :] = res[:, :, col]
-        table = np.array([r[5] for r in rows], dtype=float)  # [records, scalars]
-        for j, name in enumerate(R.SCALARS):
-            values = table[:, j]
-            if name == "newton_iterations":
-                values = np.where(np.isfinite(values), np.round(values), -1).astype(np.int64)
-            ds[name][sl] = values
-        for k, columns in enumerate((R.SUPPORT_VARIABLES, R.HINGE_VARIABLES)):
-            for name, col in columns.items():
-                if name in ds.variables:
-                    width = ds[name].shape[1]
-                    ds[name][sl, :] = np.stack(
-                        [np.full(width, np.nan) if r[6][k] is None else r[6][k][:, col] for r in rows]
-                    )
+        rows = self._pending
+        cat = [np.concatenate([r[k] for r in rows]) for k in range(6)]
+        time, step, q, v, res, table = cat
+        rec = self._rec
+        its = table[:, _ITS]
+        columns = {
+            "time": time,
+            "step": step,
+            "q": q.transpose(0, 2, 1),  # [n, (x, y, θ), node]
+            "v": v.transpose(0, 2, 1),
+            "res": res.transpose(0, 2, 1),
+            "scalars": np.delete(table, _ITS, axis=1),
+            "newton_iterations": np.where(np.isfinite(its), np.round(its), -1).astype(np.int64),
+        }
+        for k, group in enumerate(("supports", "hinges")):
+            if group in rec.groups or any(n in rec.dtype.names for n in _GROUPS[group]):
+                width = rec.width(_GROUPS[group][0])
+                parts = [
+                    np.full((len(r[0]), len(_GROUPS[group]), width), np.nan)
+                    if r[6][k] is None
+                    else r[6][k].transpose(0, 2, 1)[:, : len(_GROUPS[group])]
+                    for r in rows
+                ]
+                columns[group] = np.concatenate(parts)
+        out = rec.pack(columns)
+        rec.write(self._n - len(out), out)
         self._pending, self._pending_bytes = [], 0
 
     def sync(self) -> None:
-        """Write buffered records, then the count of valid records (``n_records``), to the file."""
-        if self._ds is not None:
+        """Write buffered records, then the header's record count, then the count of valid records
+        (``n_records``), to the file."""
+        if self._rec is not None:
             self._flush()
-            self._ds.sync()  # the records and the header's record count
+            self._rec.set_count(self._n)  # the records and the header's record count
+            _crash_point("sync-records")
+            if self._n != self.n_synced:
+                self._rec.set_valid(self._n)
+            self._since_sync = 0
+            self._last_sync = _time.monotonic()
+            self.n_synced = self._n
+        elif self._ds is not None:  # StaticWriter: written through the library
+            self._ds.sync()
             _crash_point("sync-records")
             if self._n != self.n_synced:
                 self._ds.setncattr("n_records", np.int32(self._n))
@@ -363,14 +432,27 @@ class NetCDFWriter:
 
     def close(self, status: str, message: str = "") -> None:
         """Record the final ``status`` ("completed" or "failed") and ``message``, then close the file."""
-        ds = self._ds
-        if ds is None:
+        if self._ds is None and self._rec is None:
             return
         self.sync()
         _crash_point("close")
-        ds.setncattr("message", str(message)[:MESSAGE_WIDTH].ljust(MESSAGE_WIDTH))
-        ds.setncattr("status", str(status)[:STATUS_WIDTH].ljust(STATUS_WIDTH))
-        ds.close()
+        text = {
+            "message": str(message)[:MESSAGE_WIDTH].ljust(MESSAGE_WIDTH),
+            "status": str(status)[:STATUS_WIDTH].ljust(STATUS_WIDTH),
+        }
+        if self._rec is not None:
+            rec, self._rec = self._rec, None
+            done = rec.set_text(text)  # in place when each has its reserved size in bytes
+            rec.close()
+            if not done:  # a longer UTF-8 text: the library rewrites the header
+                import netCDF4
+
+                self._ds = netCDF4.Dataset(self.path, "a")
+        if self._ds is not None:
+            ds = self._ds
+            for key, value in text.items():
+                ds.setncattr(key, value)
+            ds.close()
         self._ds = None
         self.n_synced = self._n
         log.info("results file %s closed (%s, %d records)", self.path, status, self._n)
@@ -541,9 +623,24 @@ class FileState:
 _NC_SIZES = {1: 1, 2: 1, 3: 2, 4: 4, 5: 4, 6: 8}
 
 
-def _layout(fh) -> tuple[int, list[tuple[bool, int, int, int]], dict[str, object]] | None:
-    """Parse a netCDF-3 (CDF-1 or CDF-2) header: (the record count, [(is a record variable, begin, vsize,
-    bytes of one record or of the whole variable)], the integer and text global attributes)."""
+@dataclass(frozen=True)
+class _Var:
+    """A variable of a netCDF-3 header: name, whether it is a record variable, its offset, vsize (bytes
+    per record, padded to 4), external type code, shape (the record dimension left out) and bytes."""
+
+    name: str
+    record: bool
+    begin: int
+    vsize: int
+    kind: int
+    shape: tuple[int, ...]
+    nbytes: int
+
+
+def _header(fh):
+    """Parse a netCDF-3 (CDF-1 or CDF-2) header: (the record count, [:class:`_Var`], the integer and text
+    global attributes, {global attribute: (offset of its value, type code, count)}); None if not
+    netCDF-3."""
     magic = fh.read(4)
     if len(magic) < 4 or magic[:3] != b"CDF" or magic[3] not in (1, 2):
         return None
@@ -561,12 +658,14 @@ def _layout(fh) -> tuple[int, list[tuple[bool, int, int, int]], dict[str, object
         fh.read((-n) % 4)
         return text.decode("utf-8", "replace")
 
-    def atts() -> dict[str, object]:
+    def atts(where: dict | None = None) -> dict[str, object]:
         u32()
         out = {}
         for _ in range(u32()):
             key, kind, count = name(), u32(), u32()
             size = _NC_SIZES.get(kind, 1) * count
+            if where is not None:
+                where[key] = (fh.tell(), kind, count)
             raw = fh.read(size)
             fh.read((-size) % 4)
             if kind == 2:
@@ -578,19 +677,154 @@ def _layout(fh) -> tuple[int, list[tuple[bool, int, int, int]], dict[str, object
     numrecs = u32()
     u32()
     dims = [(name(), u32())[1] for _ in range(u32())]
-    gatts = atts()
+    offsets: dict = {}
+    gatts = atts(offsets)
     u32()
     variables = []
     for _ in range(u32()):
-        name()
+        vname = name()
         ids = [u32() for _ in range(u32())]
         atts()
         kind, vsize = u32(), u32()
         begin = struct.unpack(">Q", fh.read(8))[0] if wide else u32()
         record = bool(ids) and dims[ids[0]] == 0
-        shape = [dims[i] for i in ids[1 if record else 0 :]]
-        variables.append((record, begin, vsize, _NC_SIZES.get(kind, 1) * math.prod(shape)))
-    return numrecs, variables, gatts
+        shape = tuple(dims[i] for i in ids[1 if record else 0 :])
+        nbytes = _NC_SIZES.get(kind, 1) * math.prod(shape)
+        variables.append(_Var(vname, record, begin, vsize, kind, shape, nbytes))
+    return numrecs, variables, gatts, offsets
+
+
+def _layout(fh) -> tuple[int, list[tuple[bool, int, int, int]], dict[str, object]] | None:
+    """Parse a netCDF-3 (CDF-1 or CDF-2) header: (the record count, [(is a record variable, begin, vsize,
+    bytes of one record or of the whole variable)], the integer and text global attributes)."""
+    parsed = _header(fh)
+    if parsed is None:
+        return None
+    numrecs, variables, gatts, _ = parsed
+    return numrecs, [(v.record, v.begin, v.vsize, v.nbytes) for v in variables], gatts
+
+
+#: numpy's big-endian types of the netCDF-3 external types (byte, char, short, int, float, double).
+_NC_DTYPES = {1: ">i1", 2: "S1", 3: ">i2", 4: ">i4", 5: ">f4", 6: ">f8"}
+
+
+class _RecordFile:
+    """The records of a netCDF-3 file that the library created, appended with one write per block.
+
+    The library writes a record variable one record at a time (≈ 2 µs per variable and record: 60 µs
+    per record of the flying beam's 30 variables, 3× the step); a block of records is one contiguous
+    run of bytes in the file's record section, so this writes it at once: a numpy structured array whose
+    fields sit at the variables' offsets within a record (big-endian, as the format stores them). The
+    header's record count (``numrecs``) and the ``n_records`` attribute are rewritten in place (same
+    size); the library reads the file as its own."""
+
+    def __init__(self, path: Path, groups: dict[str, Sequence[str]]):
+        self.fh = open(path, "r+b")  # noqa: SIM115 - closed by close()
+        try:
+            parsed = _header(self.fh)
+            if parsed is None:
+                raise ValueError(f"{path}: not a netCDF-3 file")
+            numrecs, variables, _, offsets = parsed
+            records = [v for v in variables if v.record]
+            if not records:
+                raise ValueError(f"{path}: has no record variables")
+            self.begin = records[0].begin
+            self.recsize = records[0].nbytes if len(records) == 1 else sum(v.vsize for v in records)
+            self.groups_given = dict(groups)
+            self.dtype = self._dtype(records, groups)
+            where, kind, count = offsets["n_records"]
+            if kind != 4 or count != 1:
+                raise ValueError(f"{path}: its n_records attribute is not one int32")
+            self._valid_at = where
+            self._text = {k: (o, c) for k, (o, kind, c) in offsets.items() if kind == 2}  # text attributes
+            self.numrecs = numrecs
+        except BaseException:
+            self.fh.close()
+            raise
+
+    def _dtype(self, records: list[_Var], groups: dict[str, Sequence[str]]) -> np.dtype:
+        """The record as a structured dtype: a group of ``groups`` (variables of one type and shape that
+        follow each other in the record, as the writer defines them) is one field [len(group), *shape];
+        every other variable a field of its own."""
+        by_name = {v.name: v for v in records}
+        fields: dict[str, tuple] = {}  # name: (numpy type and shape, offset)
+        grouped: set[str] = set()
+        self.groups: dict[str, Sequence[str]] = {}
+        for group, names in groups.items():
+            vs = [by_name.get(n) for n in names]
+            if not vs or any(v is None for v in vs):
+                continue
+            first = vs[0]
+            if all(
+                v.kind == first.kind and v.shape == first.shape and v.vsize == v.nbytes for v in vs
+            ) and all(b.begin == a.begin + a.nbytes for a, b in zip(vs, vs[1:], strict=False)):
+                fields[group] = ((_NC_DTYPES[first.kind], (len(vs), *first.shape)), first.begin - self.begin)
+                grouped.update(names)
+                self.groups[group] = tuple(names)
+        for v in records:
+            if v.name not in grouped:
+                fmt = (_NC_DTYPES[v.kind], v.shape) if v.shape else _NC_DTYPES[v.kind]
+                fields[v.name] = (fmt, v.begin - self.begin)
+        return np.dtype(
+            {
+                "names": list(fields),
+                "formats": [f for f, _ in fields.values()],
+                "offsets": [o for _, o in fields.values()],
+                "itemsize": self.recsize,
+            }
+        )
+
+    def pack(self, columns: dict[str, np.ndarray]) -> np.ndarray:
+        """The records [n] of ``columns``: a group's values [n, len(group), *shape] (or its variables'
+        by name), each other variable's [n, *shape]; a variable of the file not given stays 0."""
+        n = len(next(iter(columns.values())))
+        out = np.zeros(n, dtype=self.dtype)
+        names = self.dtype.names
+        for key, values in columns.items():
+            if key in names:
+                out[key] = values
+            elif key in self.groups_given:
+                for j, name in enumerate(self.groups_given[key]):
+                    if name in names:
+                        out[name] = values[:, j]
+        return out
+
+    def width(self, name: str) -> int:
+        """The size of the (only) fixed dimension of record variable ``name``, read from its field."""
+        for group, names in self.groups.items():
+            if name in names:
+                return int(self.dtype[group].shape[1])
+        return int(self.dtype[name].shape[0])
+
+    def write(self, first: int, records: np.ndarray) -> None:
+        """Records ``first`` … of the structured array ``records`` (dtype :attr:`dtype`)."""
+        os.pwrite(self.fh.fileno(), records.tobytes(), self.begin + first * self.recsize)
+
+    def set_count(self, n: int) -> None:
+        """The header's record count, n if it is more than the file holds (a resumed run's file keeps the
+        records after its checkpoint until they are overwritten)."""
+        if n > self.numrecs:
+            os.pwrite(self.fh.fileno(), struct.pack(">I", n), 4)
+            self.numrecs = n
+
+    def set_valid(self, n: int) -> None:
+        """The ``n_records`` attribute."""
+        os.pwrite(self.fh.fileno(), struct.pack(">i", n), self._valid_at)
+
+    def set_text(self, values: dict[str, str]) -> bool:
+        """Text global attributes rewritten in place, if each encodes (UTF-8) to the bytes the header holds
+        for it; False (nothing written) otherwise."""
+        encoded = {key: text.encode("utf-8") for key, text in values.items()}
+        for key, raw in encoded.items():
+            where = self._text.get(key)
+            if where is None or where[1] != len(raw):
+                return False
+        for key, raw in encoded.items():
+            os.pwrite(self.fh.fileno(), raw, self._text[key][0])
+        return True
+
+    def close(self) -> None:
+        self.fh.close()
 
 
 def file_state(path: str | Path) -> FileState:
