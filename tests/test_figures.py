@@ -192,16 +192,33 @@ def test_sweep_labels_are_human():
     assert column_label("energy_drift_rel") == "largest |energy drift| / energy scale"
 
 
-def test_check_does_not_import_matplotlib_or_xarray():
+#: What ``reissner check`` needs none of: the figures, reading results, sweeps, the sparse solvers.
+NOT_FOR_CHECK = ("matplotlib", "xarray", "pandas", "dask", "distributed", "netCDF4", "scipy.sparse")
+
+
+def test_check_does_not_import_matplotlib_xarray_dask_or_scipy_sparse():
     code = (
         "import sys\n"
         "from reissner.cli.main import main\n"
         f"code = main(['check', {str(EXAMPLES / 'flying_spaghetti.toml')!r}, '-q'])\n"
-        "print(code, sorted(m for m in ('matplotlib', 'xarray', 'pandas') if m in sys.modules))\n"
+        f"print(code, sorted(m for m in {NOT_FOR_CHECK!r} if m in sys.modules))\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=240)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().splitlines()[-1] == "0 []"
+
+
+def test_importing_the_package_loads_none_of_its_parts():
+    """``import reissner`` (and ``reissner.io``) imports the names of the package when first used."""
+    code = (
+        "import sys\n"
+        "import reissner, reissner.io\n"
+        "print(sorted(m for m in ('numba', 'scipy', 'pydantic', 'reissner.analysis') if m in sys.modules))\n"
+        "print(reissner.simulate.__module__, reissner.Model.__name__, reissner.__version__ != '')\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().splitlines() == ["[]", "reissner.analysis.simulate Model True"]
 
 
 def test_a_run_without_figures_does_not_import_matplotlib_or_xarray(tmp_path):

@@ -22,9 +22,9 @@ elements or springs).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse
 
 from reissner.elements.energy_decaying2_numba import ed2_element_block
 from reissner.elements.energy_momentum import EMForce
@@ -47,6 +47,9 @@ from reissner.elements.linear_numba import algorithmic_force_compiled, element_p
 from reissner.elements.spring import SpringData, spring_dissipation, spring_energy, spring_force
 from reissner.model.model import Model
 from reissner.solvers.linear import LinearSystem
+
+if TYPE_CHECKING:  # pragma: no cover
+    import scipy.sparse
 
 __all__ = ["Assembly", "ElementFunctions", "GroupedForce"]
 
@@ -197,6 +200,8 @@ class Assembly:
             rows, cols = self.element_pairs()
             no_mass = [np.zeros(sp.stiffness_matrix.size) for sp in self.spring_groups]
             self.element_mass = np.concatenate([Me.ravel() for Me in self.group_mass] + no_mass)
+        import scipy.sparse  # here, not at import: `reissner check` imports this module and needs no scipy
+
         self.mass = scipy.sparse.coo_matrix(
             (self.element_mass.ravel(), (rows, cols)), shape=(self.n_dofs, self.n_dofs)
         ).tocsr() + scipy.sparse.diags(self.point_mass)
@@ -304,6 +309,8 @@ class Assembly:
 
     def global_matrix(self, Ke: np.ndarray) -> scipy.sparse.csr_matrix:
         """Sparse [n_dofs, n_dofs] sum of element matrices in the layout of ``tangent``."""
+        import scipy.sparse
+
         rows, cols = self.element_pairs()
         return scipy.sparse.coo_matrix((Ke.reshape(-1), (rows, cols)), shape=(self.n_dofs,) * 2).tocsr()
 

@@ -15,13 +15,6 @@ import time
 import numpy as np
 from rich.console import Console
 from rich.markup import escape
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-)
 from rich.table import Column, Table
 
 __all__ = [
@@ -69,6 +62,8 @@ class RunProgress:
     """
 
     def __init__(self, n_steps: int, t_end: float, enabled: bool = True):
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
         self.enabled = enabled and stderr.is_terminal
         self.t_end = t_end
         # the step count never shrinks: a narrow terminal takes it from the bar (80 columns fit 10⁶ steps)

@@ -15,9 +15,6 @@ import logging
 
 import numpy as np
 import numpy.linalg
-import scipy.sparse
-import scipy.sparse.csgraph
-import scipy.sparse.linalg
 
 from reissner.solvers.banded import gbtrf, gbtrs
 
@@ -53,6 +50,8 @@ class LinearSystem:
         perm = np.arange(self.n)
         band = int(np.abs(all_r - all_c).max()) if all_r.size else 0
         if self.n > 1 and band > 8:
+            import scipy.sparse.csgraph  # here: importing scipy.sparse costs ≈ 0.25 s, `reissner check` none
+
             graph = scipy.sparse.coo_matrix((np.ones(all_r.size), (all_r, all_c)), shape=(self.n, self.n))
             rcm = scipy.sparse.csgraph.reverse_cuthill_mckee(graph.tocsr(), symmetric_mode=True)
             inv = np.empty_like(rcm)
@@ -127,6 +126,8 @@ class LinearSystem:
             gbtrs(ab, self.bandwidth, self.bandwidth, self._ipiv, b)
             x = b
         else:
+            import scipy.sparse.linalg
+
             A = scipy.sparse.csc_matrix((data, self._indices, self._indptr), shape=(self.n, self.n))
             try:
                 x = scipy.sparse.linalg.splu(A).solve(b)
@@ -143,5 +144,7 @@ class LinearSystem:
                 for j in range(max(0, i - self.bandwidth), min(self.n, i + self.bandwidth + 1)):
                     A[i, j] = ab[j, 2 * self.bandwidth + i - j]
         else:
+            import scipy.sparse
+
             A = scipy.sparse.csc_matrix((data, self._indices, self._indptr), shape=(self.n, self.n)).toarray()
         return A[np.ix_(self._perm, self._perm)]
