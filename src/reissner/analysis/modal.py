@@ -270,16 +270,32 @@ def rigid_body_modes(result: ModalResult, rtol: float = RIGID_BODY) -> np.ndarra
     return w <= rtol * top if top > 0 else np.ones(w.shape, dtype=bool)
 
 
-def mode_title(result: ModalResult, k: int, rtol: float = RIGID_BODY) -> str:
+def _timed(system: str) -> bool:
+    """Whether the unit system names its time unit (the second): ω in rad/s, f in Hz."""
+    from reissner.io.results_schema import quantity_units
+
+    return quantity_units("time", system) is not None
+
+
+def mode_title(result: ModalResult, k: int, rtol: float = RIGID_BODY, unit_system: str = "SI") -> str:
     """Title of mode ``k`` (from 0): ``mode 1: ω = 12.3 rad/s, f = 1.96 Hz``, or ``mode 1: rigid-body
-    mode (|ω| ≤ 1e-3 rad/s)`` for a rigid-body one (:func:`rigid_body_modes`)."""
+    mode (|ω| ≤ 1e-3 rad/s)`` for a rigid-body one (:func:`rigid_body_modes`); without the units in the
+    ``"consistent"`` unit system (its time unit unnamed)."""
+    rad_s, hz = (" rad/s", " Hz") if _timed(unit_system) else ("", "")
     if rigid_body_modes(result, rtol)[k]:
-        return f"mode {k + 1}: rigid-body mode (|ω| ≤ {max(abs(float(result.omega[k])), 1e-300):.0e} rad/s)"
-    return f"mode {k + 1}: ω = {result.omega[k]:.5g} rad/s, f = {result.frequency[k]:.5g} Hz"
+        return f"mode {k + 1}: rigid-body mode (|ω| ≤ {max(abs(float(result.omega[k])), 1e-300):.0e}{rad_s})"
+    return f"mode {k + 1}: ω = {result.omega[k]:.5g}{rad_s}, f = {result.frequency[k]:.5g}{hz}"
 
 
-def modes_figure(result: ModalResult, model: Model, scale: float = 0.1, max_modes: int = 8):
-    """The figure of :func:`plot_modes` (a matplotlib ``Figure``, not saved)."""
+def modes_figure(
+    result: ModalResult, model: Model, scale: float = 0.1, max_modes: int = 8, unit_system: str = "SI"
+):
+    """The figure of :func:`plot_modes` (a matplotlib ``Figure``, not saved); axis labels in the units
+    of ``unit_system`` (:data:`reissner.io.results_schema.UNIT_SYSTEMS`)."""
+    from reissner.io.results_schema import quantity_units
+    from reissner.plotting.figures import with_unit
+
+    length = quantity_units("length", unit_system) or ""
     import matplotlib as mpl
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -306,11 +322,11 @@ def modes_figure(result: ModalResult, model: Model, scale: float = 0.1, max_mode
                 xs[0], xs[1] = data[conn[:, 0], 0], data[conn[:, 1], 0]
                 ys[0], ys[1] = data[conn[:, 0], 1], data[conn[:, 1], 1]
                 ax.plot(xs, ys, **style)
-            ax.set_title(mode_title(result, k), fontsize=8)
+            ax.set_title(mode_title(result, k, unit_system=unit_system), fontsize=8)
             ax.set_aspect("equal", adjustable="datalim")
             ax.tick_params(labelsize=7)
-            ax.set_xlabel("$x$ (m)", fontsize=8)
-            ax.set_ylabel("$y$ (m)", fontsize=8)
+            ax.set_xlabel(with_unit("$x$", length), fontsize=8)
+            ax.set_ylabel(with_unit("$y$", length), fontsize=8)
         fig.suptitle(
             f"{model.name}: modes about the {result.about} configuration (grey),\nshapes scaled to "
             f"{scale:g} of the model's size",
@@ -320,7 +336,12 @@ def modes_figure(result: ModalResult, model: Model, scale: float = 0.1, max_mode
 
 
 def plot_modes(
-    result: ModalResult, model: Model, path: str | Path, scale: float = 0.1, max_modes: int = 8
+    result: ModalResult,
+    model: Model,
+    path: str | Path,
+    scale: float = 0.1,
+    max_modes: int = 8,
+    unit_system: str = "SI",
 ) -> Path:
     """Figure of the first ``max_modes`` mode shapes over the base configuration (grey), axes x, y (m).
     Each shape's largest nodal translation is drawn as ``scale`` times the model's extent; rigid-body
@@ -331,7 +352,7 @@ def plot_modes(
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig = modes_figure(result, model, scale, max_modes)
+    fig = modes_figure(result, model, scale, max_modes, unit_system)
     with mpl.rc_context(STYLE):
         fig.savefig(path, dpi=120)
     log.info("wrote %s", path)
@@ -343,18 +364,33 @@ def modes_to_dataset(result: ModalResult, model: Model, attrs: dict | None = Non
     base [node, dof]; reference_xy [node, xy]; connectivity [element, end]. Needs the ``io`` extra."""
     import xarray as xr
 
+    from reissner.io.results_schema import check_unit_system, quantity_units
+
+    system = check_unit_system(str((attrs or {}).get("unit_system", "SI")))
+    timed = _timed(system)
+    length = quantity_units("length", system)
     mode = np.arange(1, result.count + 1)
     ds = xr.Dataset(
         {
-            "eigenvalue": (("mode",), result.eigenvalues, {"units": "rad2 s-2", "long_name": "omega^2"}),
-            "omega": (("mode",), result.omega, {"units": "rad s-1"}),
-            "frequency": (("mode",), result.frequency, {"units": "Hz"}),
+            "eigenvalue": (
+                ("mode",),
+                result.eigenvalues,
+                {**({"units": "rad2 s-2"} if timed else {}), "long_name": "omega^2"},
+            ),
+            "omega": (("mode",), result.omega, {"units": "rad s-1"} if timed else {}),
+            "frequency": (("mode",), result.frequency, {"units": "Hz"} if timed else {}),
             "shape": (("mode", "node", "dof"), result.shapes, {"normalisation": "phi^T M phi = 1"}),
             "base": (("node", "dof"), result.base, {"long_name": "configuration linearised about"}),
-            "reference_xy": (("node", "xy"), model.reference_positions, {"units": "m"}),
+            "reference_xy": (("node", "xy"), model.reference_positions, {"units": length} if length else {}),
             "connectivity": (("element", "end"), model.connectivity),
         },
         coords={"mode": mode, "dof": ["x", "y", "theta"]},
-        attrs={"analysis": "modal", "about": result.about, "shift": result.info["shift"], **(attrs or {})},
+        attrs={
+            "analysis": "modal",
+            "about": result.about,
+            "shift": result.info["shift"],
+            **(attrs or {}),
+            "unit_system": system,
+        },
     )
     return ds

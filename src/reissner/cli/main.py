@@ -270,6 +270,7 @@ def _file_attrs(mf, command: str) -> dict:
         "plot_elements": list(o.elements),
         "plot_node_labels": json.dumps(_node_labels(mf, o.nodes)),
         "snapshots": o.snapshots,
+        "unit_system": mf.spec.unit_system,  # the units attributes of the results follow it
     }
     if o.snapshot_times is not None:
         attrs["snapshot_times"] = list(o.snapshot_times)

@@ -76,11 +76,13 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("out") / f"{Path(args.model).stem}-modes"
     out.mkdir(parents=True, exist_ok=True)
     paths = [write_modes_csv(result, out / "modes.csv")]
-    ds = modes_to_dataset(result, mf.model, attrs={"source": mf.source, "source_sha256": mf.sha256})
+    units = mf.spec.unit_system
+    attrs = {"source": mf.source, "source_sha256": mf.sha256, "unit_system": units}
+    ds = modes_to_dataset(result, mf.model, attrs=attrs)
     ds.to_netcdf(out / "modes.nc")
     paths.append(out / "modes.nc")
     if not args.no_plots:
-        paths.append(plot_modes(result, mf.model, out / "modes.png"))
+        paths.append(plot_modes(result, mf.model, out / "modes.png", unit_system=units))
     print(f"{mf.model.name}: {result.count} modes about the {result.about} configuration")
     print(f"{'mode':>4}  {'omega (rad/s)':>16}  {'f (Hz)':>16}")
     for k in range(result.count):

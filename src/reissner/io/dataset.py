@@ -31,11 +31,15 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 
-def _var(data, dims, name):
-    return (dims, data, {"units": R.units(name), "long_name": R.LONG_NAMES.get(name, name)})
+def _var_in(data, dims, name, system: str = "SI"):
+    """A variable (dims, data, attrs) with its units in the unit system ``system`` and its long name."""
+    return (dims, data, {**R.unit_attrs(name, system), "long_name": R.LONG_NAMES.get(name, name)})
 
 
-def _geometry(xy: np.ndarray, conn: np.ndarray, model=None) -> dict:
+def _geometry(xy: np.ndarray, conn: np.ndarray, model=None, system: str = "SI") -> dict:
+    def _var(data, dims, name):
+        return _var_in(data, dims, name, system)
+
     out = {
         "x0": _var(xy[:, 0], ("node",), "x0"),
         "y0": _var(xy[:, 1], ("node",), "y0"),
@@ -55,6 +59,10 @@ def result_to_dataset(result, attrs: dict | None = None, model=None):
     """The :class:`reissner.Result` of a dynamic run as an ``xarray.Dataset`` with the variables, units and
     global attributes of ``results.nc``; ``attrs`` adds global attributes, ``model`` the member map."""
     xr = optional_import("xarray", "xarray datasets")
+    system = R.check_unit_system(str((attrs or {}).get("unit_system", "SI")))
+
+    def _var(data, dims, name):
+        return _var_in(data, dims, name, system)
 
     info = result.info
     q, v, res = result.q, result.v, result.resultants
@@ -77,7 +85,7 @@ def result_to_dataset(result, attrs: dict | None = None, model=None):
         data[name] = _var(series, ("time",), name)
     xy = np.asarray(info.get("reference_positions", np.zeros((nn, 2))), dtype=float).reshape(nn, 2)
     conn = np.asarray(info.get("connectivity", np.zeros((ne, 2), dtype=int))).reshape(ne, 2)
-    data.update(_geometry(xy, conn, model))
+    data.update(_geometry(xy, conn, model, system))
     coords = {
         "time": _var(result.time, ("time",), "time"),
         "node": _var(np.arange(nn, dtype=np.int32), ("node",), "node"),
@@ -120,6 +128,10 @@ def static_to_dataset(static, model, attrs: dict | None = None, info: dict | Non
     ``newton_iterations`` [step]; for a traced path also ``arc_length`` [step] (the step's arc length or
     controlled increment) and, with a monitored dof, ``path_displacement`` [step] (m or rad)."""
     xr = optional_import("xarray", "xarray datasets")
+    system = R.check_unit_system(str((attrs or {}).get("unit_system", "SI")))
+
+    def _var(data, dims, name):
+        return _var_in(data, dims, name, system)
 
     q = np.asarray(static.q)
     res = np.asarray(static.resultants)
@@ -139,9 +151,10 @@ def static_to_dataset(static, model, attrs: dict | None = None, info: dict | Non
     monitor = getattr(static, "monitor", None)
     if monitor is not None:
         u = _var(np.asarray(static.displacement, dtype=float), ("step",), "path_displacement")
-        u[2]["units"] = "rad" if monitor[1] == "theta" else "m"
+        u[2].pop("units", None)
+        u[2].update(R.unit_attrs("theta" if monitor[1] == "theta" else "x", system))
         data["path_displacement"] = u
-    data.update(_geometry(model.reference_positions, model.connectivity, model))
+    data.update(_geometry(model.reference_positions, model.connectivity, model, system))
     coords = {
         "step": _var(np.arange(ns, dtype=np.int32), ("step",), "step"),
         "load_factor": _var(np.asarray(static.lam, dtype=float), ("step",), "load_factor"),

@@ -56,9 +56,11 @@ class Results:
         return name in self.variables
 
 
-def _var(values, dims, name: str, **attrs) -> Variable:
+def _var(values, dims, name: str, system: str = "SI", **attrs) -> Variable:
     return Variable(
-        np.asarray(values), dims, {"units": R.units(name), "long_name": R.LONG_NAMES.get(name, name), **attrs}
+        np.asarray(values),
+        dims,
+        {**R.unit_attrs(name, system), "long_name": R.LONG_NAMES.get(name, name), **attrs},
     )
 
 
@@ -120,38 +122,43 @@ class Recorder:
         if self.rows is None or not self.info:
             return None
         info, rows = self.info, self.rows
+        system = R.check_unit_system(str(self.attrs.get("unit_system", "SI")))
+
+        def var(values, dims, name, **attrs):
+            return _var(values, dims, name, system, **attrs)
+
         nn, ne = int(info["n_nodes"]), int(info["n_elements"])
         q = np.stack([r[2] for r in rows]) if rows else np.zeros((0, nn, 3))
         v = np.stack([r[3] for r in rows]) if rows else np.zeros((0, nn, 3))
         res = np.stack([r[4] for r in rows]) if rows else np.zeros((0, ne, 3))
         src = {"q": q, "v": v}
         variables = {
-            "time": _var(np.array([r[0] for r in rows], dtype=float), ("time",), "time"),
-            "step": _var(np.array([r[1] for r in rows], dtype=np.int32), ("time",), "step"),
-            "node": _var(np.arange(nn, dtype=np.int32), ("node",), "node"),
-            "element": _var(np.arange(ne, dtype=np.int32), ("element",), "element"),
+            "time": var(np.array([r[0] for r in rows], dtype=float), ("time",), "time"),
+            "step": var(np.array([r[1] for r in rows], dtype=np.int32), ("time",), "step"),
+            "node": var(np.arange(nn, dtype=np.int32), ("node",), "node"),
+            "element": var(np.arange(ne, dtype=np.int32), ("element",), "element"),
         }
         for name, (key, col) in R.NODE_VARIABLES.items():
-            variables[name] = _var(src[key][:, :, col], ("time", "node"), name)
+            variables[name] = var(src[key][:, :, col], ("time", "node"), name)
         for name, col in R.ELEMENT_VARIABLES.items():
-            variables[name] = _var(res[:, :, col], ("time", "element"), name)
+            variables[name] = var(res[:, :, col], ("time", "element"), name)
         scalars = np.stack([r[5] for r in rows]) if rows else np.zeros((0, len(R.SCALARS)))
         for k, name in enumerate(R.SCALARS):
             values = scalars[:, k]
             if name == "newton_iterations":
                 values = np.where(np.isfinite(values), np.round(values), -1).astype(np.int32)
-            variables[name] = _var(values, ("time",), name)
+            variables[name] = var(values, ("time",), name)
         xy = np.asarray(info["reference_positions"], dtype=float).reshape(nn, 2)
-        variables["x0"] = _var(xy[:, 0], ("node",), "x0")
-        variables["y0"] = _var(xy[:, 1], ("node",), "y0")
+        variables["x0"] = var(xy[:, 0], ("node",), "x0")
+        variables["y0"] = var(xy[:, 1], ("node",), "y0")
         conn = np.asarray(info["connectivity"]).reshape(ne, 2).astype(np.int32)
-        variables["connectivity"] = _var(conn, ("element", "end"), "connectivity")
+        variables["connectivity"] = var(conn, ("element", "end"), "connectivity")
         if self.model is not None and self.model.members:
             member_of = np.zeros(ne, dtype=np.int32)
             for k, member in enumerate(self.model.members):
                 member_of[list(member.elements)] = k
             names = json.dumps([m.name for m in self.model.members])
-            variables["element_member"] = _var(member_of, ("element",), "element_member", members=names)
+            variables["element_member"] = var(member_of, ("element",), "element_member", members=names)
         attrs = global_attributes(info, self.attrs)
         attrs.update(status=self.status, message=self.message, n_records=len(rows))
         return Results(variables, attrs)

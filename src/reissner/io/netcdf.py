@@ -128,6 +128,7 @@ def global_attributes(info: dict, extra: dict | None = None) -> dict[str, Any]:
     for key, value in (extra or {}).items():
         if value is not None:
             attrs[key] = _attr_value(value)
+    attrs["unit_system"] = R.check_unit_system(str(attrs.get("unit_system", "SI")))  # the variables' units
     return attrs
 
 
@@ -213,10 +214,11 @@ class NetCDFWriter:
         attrs["n_records"] = np.int32(0)
         ds.setncatts(attrs)
 
+        system = attrs["unit_system"]
+
         def var(name, dtype, dims):
             v = ds.createVariable(name, dtype, dims, fill_value=False if dtype == "i4" else np.nan)
-            v.units = R.units(name)
-            v.long_name = R.LONG_NAMES.get(name, name)
+            v.setncatts({**R.unit_attrs(name, system), "long_name": R.LONG_NAMES.get(name, name)})
             return v
 
         t = var("time", "f8", ("time",))
@@ -508,10 +510,11 @@ class StaticWriter(NetCDFWriter):
         self._path_vars = first.arc is not None
         self._monitor = first.monitor
 
-        def var(name, dtype, dims, data=True):
+        system = attrs["unit_system"]
+
+        def var(name, dtype, dims, data=True, units_of=None):
             v = ds.createVariable(name, dtype, dims, fill_value=False if dtype == "i4" else np.nan)
-            v.units = R.units(name)
-            v.long_name = R.LONG_NAMES.get(name, name)
+            v.setncatts({**R.unit_attrs(units_of or name, system), "long_name": R.LONG_NAMES.get(name, name)})
             if data:  # read back with load_factor as a coordinate, as xarray writes it
                 v.coordinates = "load_factor"
             return v
@@ -529,7 +532,8 @@ class StaticWriter(NetCDFWriter):
         if self._path_vars:
             var("arc_length", "f8", ("step",))
         if self._monitor is not None:
-            var("path_displacement", "f8", ("step",)).units = "rad" if self._monitor[1] == "theta" else "m"
+            angle = self._monitor[1] == "theta"
+            var("path_displacement", "f8", ("step",), units_of="theta" if angle else "x")
         xy = model.reference_positions
         var("x0", "f8", ("node",), data=False)[:] = xy[:, 0]
         var("y0", "f8", ("node",), data=False)[:] = xy[:, 1]

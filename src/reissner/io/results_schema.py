@@ -18,7 +18,7 @@ hinge transmits no moment, so there is no moment variable.
 
 from __future__ import annotations
 
-from reissner.analysis.result import SCALAR_VARIABLES, UNITS
+from reissner.analysis.result import SCALAR_VARIABLES
 
 __all__ = [
     "SCHEMA_NAME",
@@ -30,7 +30,13 @@ __all__ = [
     "HINGE_VARIABLES",
     "force_tables",
     "LONG_NAMES",
+    "UNIT_SYSTEMS",
+    "QUANTITIES",
+    "SPELLINGS",
+    "check_unit_system",
+    "quantity_units",
     "units",
+    "unit_attrs",
 ]
 
 SCHEMA_NAME = "reissner-results"
@@ -102,16 +108,92 @@ LONG_NAMES = {
 }
 
 
-def units(name: str) -> str:
-    """Units of a results variable ("1" for dimensionless)."""
-    if name in ("x0", "y0"):
-        return "m"
-    if name in (
-        "step", "load_factor", "connectivity", "element_member", "node", "element", "support", "hinge",
-        "support_node", "hinge_node", "hinge_other",
-    ):  # fmt: skip
+#: The unit systems a model file can declare (``unit_system``, docs/model-format.md): the default SI; N, mm,
+#: s, tonne (t): the consistent system of many structural models (stress in MPa, density in t/mm³);
+#: "consistent": the model's own consistent units, not named, so the files give no ``units`` to its
+#: dimensional variables (CF: no units rather than wrong ones), and ``unit_system = "consistent"``.
+UNIT_SYSTEMS = ("SI", "N-mm-s-tonne", "consistent")
+
+#: The quantity of each dimensional results variable.
+QUANTITIES = {
+    "time": "time",
+    **{name: "length" for name in ("x", "y", "x0", "y0", "reference_xy", "mode_shape_xy")},
+    "theta": "angle",
+    "vx": "velocity",
+    "vy": "velocity",
+    "omega": "angular_velocity",
+    **{name: "force" for name in ("N", "Q", "reaction_x", "reaction_y", "support_fx", "support_fy")},
+    **{name: "force" for name in ("hinge_fx", "hinge_fy")},
+    **{name: "moment" for name in ("M", "reaction_moment", "support_moment")},
+    **{name: "energy" for name in SCALAR_VARIABLES if name.startswith(("energy", "work", "dissipation"))},
+    "momentum_x": "momentum",
+    "momentum_y": "momentum",
+    "angular_momentum": "angular_momentum",
+}
+
+#: The UDUNITS spelling of each quantity in each unit system (none: the variable has no ``units``).
+SPELLINGS = {
+    "SI": {
+        "time": "s",
+        "length": "m",
+        "angle": "rad",
+        "velocity": "m/s",
+        "angular_velocity": "rad/s",
+        "force": "N",
+        "moment": "N m",
+        "energy": "J",
+        "momentum": "kg m/s",
+        "angular_momentum": "kg m^2/s",
+    },
+    "N-mm-s-tonne": {
+        "time": "s",
+        "length": "mm",
+        "angle": "rad",
+        "velocity": "mm/s",
+        "angular_velocity": "rad/s",
+        "force": "N",
+        "moment": "N mm",
+        "energy": "N mm",
+        "momentum": "t mm/s",
+        "angular_momentum": "t mm^2/s",
+    },
+    "consistent": {"angle": "rad"},
+}
+
+#: Dimensionless variables: units "1" in every system.
+DIMENSIONLESS = (
+    "step", "load_factor", "connectivity", "element_member", "node", "element", "support", "hinge",
+    "support_node", "hinge_node", "hinge_other", "newton_iterations", "arc_length",
+)  # fmt: skip
+
+
+def check_unit_system(system: str) -> str:
+    """``system`` if it is one of :data:`UNIT_SYSTEMS`; ValueError naming them otherwise."""
+    if system not in UNIT_SYSTEMS:
+        raise ValueError(f"unit system must be one of {', '.join(map(repr, UNIT_SYSTEMS))}, got {system!r}")
+    return system
+
+
+def quantity_units(quantity: str, system: str = "SI") -> str | None:
+    """The spelling of ``quantity`` (a value of :data:`QUANTITIES`) in ``system``; None where the system
+    names no unit (``"consistent"``)."""
+    return SPELLINGS[check_unit_system(system)].get(quantity)
+
+
+def units(name: str, system: str = "SI") -> str | None:
+    """Units of a results variable in the unit system ``system`` (:data:`UNIT_SYSTEMS`): "1" for
+    dimensionless, None for a dimensional variable of a system that names no units ("consistent": the
+    variable gets no ``units`` attribute)."""
+    check_unit_system(system)
+    if name in DIMENSIONLESS or name not in QUANTITIES:
         return "1"
-    return UNITS.get(name, "1")
+    return quantity_units(QUANTITIES[name], system)
+
+
+def unit_attrs(name: str, system: str = "SI") -> dict[str, str]:
+    """``{"units": ...}`` for variable ``name`` in ``system``, or ``{}`` where it has none."""
+    u = units(name, system)
+    return {} if u is None else {"units": u}
 
 
 def force_tables(info: dict) -> tuple[list[dict], list[dict]]:

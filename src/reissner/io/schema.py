@@ -546,6 +546,7 @@ class ModelSpec(Strict):
     name: str | None = None
     description: str = ""
     units: str = ""
+    unit_system: Literal["SI", "N-mm-s-tonne", "consistent"] = "SI"
     sections: dict[Name, SectionSpec] = Field(default_factory=dict)
     time_functions: dict[Name, TimeFunctionSpec] = Field(default_factory=dict)
     nodes: dict[Name, Point] = Field(default_factory=dict)

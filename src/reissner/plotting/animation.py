@@ -12,7 +12,6 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from reissner.plotting.figures import (
-    _DEFAULT_UNITS,
     STYLE,
     _axis,
     _segments,
@@ -67,7 +66,7 @@ def animate(
     conn = ds["connectivity"].values
     x, y = ds["x"].values, ds["y"].values
     ends = sorted({0, x.shape[1] - 1})
-    ulen = unit_of(ds, "x") or _DEFAULT_UNITS["x"]
+    ulen = unit_of(ds, "x")
     lo = np.array([np.nanmin(x), np.nanmin(y)])
     hi = np.array([np.nanmax(x), np.nanmax(y)])
     pad = 0.05 * max(float((hi - lo).max()), 1e-9)
@@ -96,7 +95,7 @@ def animate(
         (beam,) = ax.plot([], [], color="C0", lw=2.0, solid_capstyle="round", label="deformed shape")
         (dots,) = ax.plot([], [], ls="none", marker="o", ms=2.5, color="C0")
         fig.legend(loc="outside lower center", ncols=2, fontsize=7)
-        unit = "" if is_static(ds) else f" {unit_of(ds, 'time') or 's'}"
+        unit = "" if is_static(ds) or not unit_of(ds, "time") else f" {unit_of(ds, 'time')}"
         name = r"$\lambda$" if is_static(ds) else "$t$"
         label = ax.text(0.02, 0.96, f"{name} = {t[-1]:.3f}{unit}", transform=ax.transAxes, va="top")
         # lay the figure out once, with the longest label, and keep it: constrained layout would run

@@ -107,6 +107,7 @@ _DEFAULT_UNITS = {
     "x": "m",
     "theta": "rad",
     "N": "N",
+    "Q": "N",
     "M": "N m",
     "energy_total": "J",
     "momentum_x": "kg m/s",
@@ -116,11 +117,13 @@ _DEFAULT_UNITS = {
 
 def unit_of(ds, name: str) -> str:
     """The ``units`` attribute of variable ``name`` as the dataset records it (``""`` for dimensionless
-    ``"1"``); the default of :data:`_DEFAULT_UNITS` if the variable has none."""
+    ``"1"``); if the variable has none, the default of :data:`_DEFAULT_UNITS` in a file of SI units (or of
+    no declared system), and ``""`` in one whose ``unit_system`` is another (``"consistent"``: the model's
+    units, unnamed, so the label names none)."""
     unit = ""
     if name in ds.variables:
         unit = str(ds[name].attrs.get("units", "") or "")
-    if not unit:
+    if not unit and str(ds.attrs.get("unit_system", "SI")).strip() in ("SI", ""):
         unit = _DEFAULT_UNITS.get(name, "")
     return "" if unit == "1" else unit
 
@@ -154,7 +157,8 @@ def _title_line(ds) -> str:
         return (
             f"{name} — {integ}"
             + (f" ({p})" if p else "")
-            + f", $\\Delta t$ = {ds.attrs.get('dt', 0):g} {unit}"
+            + f", $\\Delta t$ = {ds.attrs.get('dt', 0):g}"
+            + (f" {unit}" if unit else "")
         )
     return f"{name} — static"
 
@@ -321,7 +325,7 @@ def energy_figure(ds) -> Figure:
     cumulative dissipation D in its own panel when it is not zero (it is often orders of magnitude below
     E); below, the energy balance residual E − E₀ − W + D. Units are those of the dataset."""
     t, xlabel = _axis(ds)
-    unit = unit_of(ds, "energy_total") or _DEFAULT_UNITS["energy_total"]
+    unit = unit_of(ds, "energy_total")
     damped = np.any(np.abs(ds["dissipation"].values) > 0)
     fig = _figure(5.4 if damped else 4.2)
     ratios = [2.2, 1, 1] if damped else [2.2, 1]
@@ -403,8 +407,8 @@ def momentum_figure(ds) -> Figure:
     t, xlabel = _axis(ds)
     fig = _figure(3.8)
     top, bottom = fig.subplots(2, 1, sharex=True)
-    unit_p = unit_of(ds, "momentum_x") or _DEFAULT_UNITS["momentum_x"]
-    unit_h = unit_of(ds, "angular_momentum") or _DEFAULT_UNITS["angular_momentum"]
+    unit_p = unit_of(ds, "momentum_x")
+    unit_h = unit_of(ds, "angular_momentum")
     px, py, h = (np.asarray(ds[n].values) for n in ("momentum_x", "momentum_y", "angular_momentum"))
     scale_p = float(np.nanmax(np.abs(np.concatenate([px, py])))) if px.size else 0.0
     scale_h = max(float(np.nanmax(np.abs(h))) if h.size else 0.0, scale_p * _length_scale(ds))
@@ -442,8 +446,8 @@ def displacements_figure(ds, nodes: Sequence[int] | None = None) -> Figure:
     x0, y0 = ds["x0"].values, ds["y0"].values
     x, y, th = ds["x"].values, ds["y"].values, ds["theta"].values
     ux, uy = x[:, nodes] - x0[nodes], y[:, nodes] - y0[nodes]
-    ulen = unit_of(ds, "x") or _DEFAULT_UNITS["x"]
-    urot = unit_of(ds, "theta") or _DEFAULT_UNITS["theta"]
+    ulen = unit_of(ds, "x")
+    urot = unit_of(ds, "theta")
     scale_u = max(_length_scale(ds), float(np.nanmax(np.abs(np.concatenate([ux, uy], axis=1)))))
     scale_t = max(1.0, float(np.nanmax(np.abs(th[:, nodes]))))
     zero = {0: [], 1: [], 2: []}
@@ -478,7 +482,7 @@ def resultants_figure(ds, elements: Sequence[int] | None = None) -> Figure:
     t, _ = _axis(ds)
     elements = default_elements(ds) if elements is None else [int(e) for e in elements]
     labels = element_names(ds, elements)
-    units = {name: unit_of(ds, name) or _DEFAULT_UNITS.get(name, "N") for name in ("N", "Q", "M")}
+    units = {name: unit_of(ds, name) for name in ("N", "Q", "M")}
     fig = _figure(5.0)
     axes = fig.subplots(3, 1, sharex=True)
     notes: dict[int, list[str]] = {1: [], 2: []}
@@ -590,7 +594,7 @@ def shapes_figure(ds, times: Sequence[float] | None = None, count: int = 9) -> F
     for n in _marked_nodes(ds):
         ax.plot(x[idx, n], y[idx, n], ls="none", marker="o", ms=3.5, mfc="white", mec="k", mew=0.7, zorder=5)
     ax.set_aspect("equal", adjustable="datalim")
-    ulen = unit_of(ds, "x") or _DEFAULT_UNITS["x"]
+    ulen = unit_of(ds, "x")
     ax.set_xlabel(with_unit("$x$", ulen))
     ax.set_ylabel(with_unit("$y$", ulen))
     fig.suptitle(_title(ds))

@@ -117,6 +117,7 @@ def to_dataset(table, sweep: Sweep):
             "sweep_file": sweep.source,
             "parameters": json.dumps(sweep.parameters),
             "varied": json.dumps(sweep.varied),
+            "unit_system": sweep_unit_system(sweep),
             "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         }
     )
@@ -124,10 +125,11 @@ def to_dataset(table, sweep: Sweep):
 
 
 # ================================================================================================ figures
-#: Axis labels of the table's columns: scheme parameters and the core metrics, with their units.
+#: Axis labels of the table's columns: scheme parameters and the core metrics, with ``{quantity}`` where
+#: the unit of that quantity (:data:`reissner.io.results_schema.QUANTITIES`) in the model's unit system goes.
 LABELS = {
-    "dt": "time step $\\Delta t$ (s)",
-    "t_end": "end time (s)",
+    "dt": "time step $\\Delta t${time}",
+    "t_end": "end time{time}",
     "alpha": "$\\alpha$",
     "beta": "$\\beta$",
     "gamma": "$\\gamma$",
@@ -141,15 +143,33 @@ LABELS = {
     "n_steps": "steps",
     "newton_mean": "Newton iterations per step (mean)",
     "newton_max": "Newton iterations per step (max)",
-    "energy_drift": "energy drift $E - E_0 - W$ at the end (J)",
-    "energy_drift_max": "largest |energy drift| (J)",
+    "energy_drift": "energy drift $E - E_0 - W$ at the end{energy}",
+    "energy_drift_max": "largest |energy drift|{energy}",
     "energy_drift_rel": "largest |energy drift| / energy scale",
-    "dissipation": "dissipation $D$ at the end (J)",
-    "balance_residual_max": "largest |balance residual| (J)",
-    "momentum_drift": "linear momentum drift (kg m/s)",
-    "angular_momentum_drift": "angular momentum drift (kg m$^2$/s)",
+    "dissipation": "dissipation $D$ at the end{energy}",
+    "balance_residual_max": "largest |balance residual|{energy}",
+    "momentum_drift": "linear momentum drift{momentum}",
+    "angular_momentum_drift": "angular momentum drift{angular_momentum}",
 }
-_RESULTANT_UNITS = {"N": "N", "Q": "N", "M": "N m"}
+_RESULTANT_QUANTITY = {"N": "force", "Q": "force", "M": "moment"}
+
+
+def sweep_unit_system(sweep: Sweep) -> str:
+    """The unit system the sweep's base model file declares (``unit_system``; SI for a library model)."""
+    return str(sweep.base.raw.get("unit_system", "SI")) if sweep.base.kind == "file" else "SI"
+
+
+def _unit(quantity: str, unit_system: str) -> str:
+    """`` (unit)`` of ``quantity`` in ``unit_system``, ``kg m^2/s`` written ``kg m$^2$/s``; ``""`` where
+    the system names none."""
+    import re
+
+    from reissner.io.results_schema import quantity_units
+
+    unit = quantity_units(quantity, unit_system)
+    if not unit:
+        return ""
+    return " (" + re.sub(r"\^(-?\d+)", r"$^{\1}$", unit) + ")"
 
 
 def _place(lab: str) -> str:
@@ -166,20 +186,28 @@ def _place(lab: str) -> str:
     return f"node {lab}" if lab.isdigit() else lab
 
 
-def column_label(key: str) -> str:
-    """The axis label of a table column or parameter key path, with its unit: ``analysis.beta`` → β,
+def column_label(key: str, unit_system: str = "SI") -> str:
+    """The axis label of a table column or parameter key path, with its unit in ``unit_system``
+    (:data:`reissner.io.results_schema.UNIT_SYSTEMS`): ``analysis.beta`` → β,
     ``noise_Q_beam_element_0`` → high-frequency rms of Q, beam element 0 (N)."""
     import re
 
+    units = {q: _unit(q, unit_system) for q in ("time", "energy", "momentum", "angular_momentum")}
     name = key.rsplit(".", 1)[-1]
     if name in LABELS:
-        return LABELS[name]
+        return LABELS[name].format(**units)
     m = re.fullmatch(r"noise_([NQM])_(.+)", key)
     if m:
-        return f"high-frequency rms of ${m[1]}$, {_place(m[2])} ({_RESULTANT_UNITS[m[1]]})"
+        return (
+            f"high-frequency rms of ${m[1]}$, {_place(m[2])}{_unit(_RESULTANT_QUANTITY[m[1]], unit_system)}"
+        )
     m = re.fullmatch(r"u([xy])_(.+)_at_(.+)", key)
     if m:
-        return f"$u_{m[1]}$ of {_place(m[2])} at $t$ = {m[3]} s (m)"
+        from reissner.io.results_schema import quantity_units
+
+        second = quantity_units("time", unit_system)
+        at = f"{m[3]} {second}" if second else m[3]
+        return f"$u_{m[1]}$ of {_place(m[2])} at $t$ = {at}{_unit('length', unit_system)}"
     m = re.fullmatch(r"disp_error_(.+)", key)
     if m:
         return f"displacement error of {_place(m[1])} / reference's largest"
@@ -231,6 +259,7 @@ def plot_sweep(table, sweep: Sweep, out: str | Path) -> list[Path]:
     from matplotlib.colors import LogNorm
 
     out = Path(out)
+    units = sweep_unit_system(sweep)
     cases = table[table["role"] == "case"].copy()
     x, y, groups = _axes(table, sweep)
     metrics = _metrics(table, sweep)
@@ -261,9 +290,9 @@ def plot_sweep(table, sweep: Sweep, out: str | Path) -> list[Path]:
                 for (r, c), v in np.ndenumerate(z):
                     text = "failed" if not np.isfinite(v) else f"{v:.2g}"
                     ax.text(c, r, text, ha="center", va="center", fontsize=7, color="w")
-                ax.set(xlabel=column_label(x), ylabel=column_label(y))
-                ax.set_title(column_label(metric) + (f"\n{g}" if g else ""), fontsize=9)
-                fig.colorbar(im, ax=ax, shrink=0.85).set_label(column_label(metric), fontsize=8)
+                ax.set(xlabel=column_label(x, units), ylabel=column_label(y, units))
+                ax.set_title(column_label(metric, units) + (f"\n{g}" if g else ""), fontsize=9)
+                fig.colorbar(im, ax=ax, shrink=0.85).set_label(column_label(metric, units), fontsize=8)
         fig.suptitle(sweep.name)
         paths.append(out / "heatmap.png")
         fig.savefig(paths[-1], dpi=130)
@@ -278,7 +307,7 @@ def plot_sweep(table, sweep: Sweep, out: str | Path) -> list[Path]:
                 sub = cases[cases["_group"] == g].sort_values(x)
                 v = sub[metric].to_numpy(dtype=float)
                 positive &= bool(np.all(v[np.isfinite(v)] > 0))
-                ax.plot(sub[x], v, "o-", ms=4, lw=1.2, label=g or column_label(metric))
+                ax.plot(sub[x], v, "o-", ms=4, lw=1.2, label=g or column_label(metric, units))
             xs = cases[x].to_numpy(dtype=float)
             if xs.min() > 0 and xs.max() / xs.min() >= 10:
                 ax.set_xscale("log")
@@ -290,7 +319,7 @@ def plot_sweep(table, sweep: Sweep, out: str | Path) -> list[Path]:
             v = v[np.isfinite(v)]
             if positive and v.size and v.max() / v.min() >= 100:
                 ax.set_yscale("log")
-            ax.set(xlabel=column_label(x), ylabel=column_label(metric), title=sweep.name)
+            ax.set(xlabel=column_label(x, units), ylabel=column_label(metric, units), title=sweep.name)
             ax.grid(alpha=0.3, which="both")
             if groups:
                 ax.legend(frameon=False, fontsize=7)
@@ -326,7 +355,7 @@ def plot_sweep(table, sweep: Sweep, out: str | Path) -> list[Path]:
             vals = ok[key].to_numpy(dtype=float)
             if vals.size and vals.min() > 0 and vals.max() / vals.min() > 20:
                 getattr(ax, f"set_{axis}scale")("log")
-        ax.set(xlabel=column_label(a), ylabel=column_label(b), title=sweep.name)
+        ax.set(xlabel=column_label(a, units), ylabel=column_label(b, units), title=sweep.name)
         ax.grid(alpha=0.3, which="both")
         paths.append(out / "scatter.png")
         fig.savefig(paths[-1], dpi=130)
