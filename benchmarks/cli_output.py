@@ -2,8 +2,8 @@
 
     python benchmarks/cli_output.py [--steps 10000] [--repeat 3] [--out DIR]
 
-Runs ``reissner run examples/flying_spaghetti.toml --no-plots --quiet --set analysis.t_end=<steps·dt>
---set analysis.save_every=1`` through :func:`reissner.cli.main.main` in this process: once to import the
+Runs ``reissner run examples/flying_spaghetti.toml --no-plots --quiet --t-end <steps·dt> --save-every 1``
+(dt = 0.1 s from the file) through :func:`reissner.cli.main.main` in this process: once to import the
 package and load numba's cached kernels (the cache must be warm: run it once beforehand after a change of
 a kernel), then ``--repeat`` times, of which the best is kept. For each run:
 
@@ -63,7 +63,7 @@ def one_run(out: Path, steps: int, dt: float = 0.1) -> dict:
     ChunkRunner.run = timed
     try:
         argv = ["run", str(MODEL), "--out", str(out), "--no-plots", "--quiet"]
-        argv += ["--set", f"analysis.t_end={steps * dt!r}", "--set", "analysis.save_every=1"]
+        argv += ["--t-end", repr(steps * dt), "--save-every", "1"]
         t0 = time.perf_counter()
         code = main(argv)
         total = time.perf_counter() - t0

@@ -176,6 +176,7 @@ class NetCDFWriter:
         self.sync_seconds = float(sync_seconds)
         self._ds = None  # the library's dataset while the header is written (and a static file's)
         self._rec: _RecordFile | None = None  # the dynamic file's records
+        self._fixed: dict[str, np.ndarray] = {}  # fixed variables' values waiting for _start_records
         self._n = 0
         self._pending: list = []  # records not yet written to the file (write)
         self._pending_bytes = 0
@@ -221,10 +222,13 @@ class NetCDFWriter:
             v.setncatts({**R.unit_attrs(name, system), "long_name": R.LONG_NAMES.get(name, name)})
             return v
 
+        def keep(v, values) -> None:  # a fixed variable's values, written with the records' writer
+            self._fixed[v.name] = np.asarray(values)
+
         t = var("time", "f8", ("time",))
         t.axis = "T"
-        var("node", "i4", ("node",))[:] = np.arange(nn, dtype=np.int32)
-        var("element", "i4", ("element",))[:] = np.arange(ne, dtype=np.int32)
+        keep(var("node", "i4", ("node",)), np.arange(nn, dtype=np.int32))
+        keep(var("element", "i4", ("element",)), np.arange(ne, dtype=np.int32))
         var("step", "i4", ("time",))
         for name in R.NODE_VARIABLES:
             var(name, "f8", ("time", "node"))
@@ -233,34 +237,34 @@ class NetCDFWriter:
         for name in R.SCALARS:
             var(name, "i4" if name == "newton_iterations" else "f8", ("time",))
         xy = np.asarray(info["reference_positions"], dtype=float).reshape(nn, 2)
-        var("x0", "f8", ("node",))[:] = xy[:, 0]
-        var("y0", "f8", ("node",))[:] = xy[:, 1]
-        var("connectivity", "i4", ("element", "end"))[:] = np.asarray(info["connectivity"]).reshape(ne, 2)
+        keep(var("x0", "f8", ("node",)), xy[:, 0])
+        keep(var("y0", "f8", ("node",)), xy[:, 1])
+        keep(var("connectivity", "i4", ("element", "end")), np.asarray(info["connectivity"]).reshape(ne, 2))
         if self.model is not None and self.model.members:
             member_of = np.zeros(ne, dtype=np.int32)
             for k, member in enumerate(self.model.members):
                 member_of[list(member.elements)] = k
             v = var("element_member", "i4", ("element",))
-            v[:] = member_of
+            keep(v, member_of)
             v.members = json.dumps([m.name for m in self.model.members])
         supports, hinges = R.force_tables(info)
         if supports:
             ds.createDimension("support", len(supports))
-            var("support", "i4", ("support",))[:] = np.arange(len(supports), dtype=np.int32)
+            keep(var("support", "i4", ("support",)), np.arange(len(supports), dtype=np.int32))
             v = var("support_node", "i4", ("support",))
-            v[:] = np.array([s["node"] for s in supports], dtype=np.int32)
+            keep(v, np.array([s["node"] for s in supports], dtype=np.int32))
             v.names = json.dumps([s["name"] for s in supports])
             v.dofs = json.dumps([s["dofs"] for s in supports])
             for name in R.SUPPORT_VARIABLES:
                 var(name, "f8", ("time", "support"))
         if hinges:
             ds.createDimension("hinge", len(hinges))
-            var("hinge", "i4", ("hinge",))[:] = np.arange(len(hinges), dtype=np.int32)
+            keep(var("hinge", "i4", ("hinge",)), np.arange(len(hinges), dtype=np.int32))
             nodes = np.array([h["nodes"] for h in hinges], dtype=np.int32).reshape(-1, 2)
             v = var("hinge_node", "i4", ("hinge",))
-            v[:] = nodes[:, 0]
+            keep(v, nodes[:, 0])
             v.names = json.dumps([h["name"] for h in hinges])
-            var("hinge_other", "i4", ("hinge",))[:] = nodes[:, 1]
+            keep(var("hinge_other", "i4", ("hinge",)), nodes[:, 1])
             for name in R.HINGE_VARIABLES:
                 var(name, "f8", ("time", "hinge"))
         self._n = 0
@@ -316,6 +320,9 @@ class NetCDFWriter:
         self._ds.close()
         self._ds = None
         self._rec = _RecordFile(self.path, _GROUPS)
+        for name, values in self._fixed.items():  # one write each (the library's costs ≈ 1 ms)
+            self._rec.write_fixed(name, values)
+        self._fixed = {}
 
     def write(self, record: StepRecord) -> None:
         """Append one record (as :meth:`write_block` a block of one)."""
@@ -383,7 +390,7 @@ class NetCDFWriter:
         if not self._pending:
             return
         rows = self._pending
-        cat = [np.concatenate([r[k] for r in rows]) for k in range(6)]
+        cat = [rows[0][k] if len(rows) == 1 else np.concatenate([r[k] for r in rows]) for k in range(6)]
         time, step, q, v, res, table = cat
         rec = self._rec
         its = table[:, _ITS]
@@ -730,6 +737,7 @@ class _RecordFile:
                 raise ValueError(f"{path}: not a netCDF-3 file")
             numrecs, variables, _, offsets = parsed
             records = [v for v in variables if v.record]
+            self.fixed = {v.name: v for v in variables if not v.record}
             if not records:
                 raise ValueError(f"{path}: has no record variables")
             self.begin = records[0].begin
@@ -769,11 +777,12 @@ class _RecordFile:
             if v.name not in grouped:
                 fmt = (_NC_DTYPES[v.kind], v.shape) if v.shape else _NC_DTYPES[v.kind]
                 fields[v.name] = (fmt, v.begin - self.begin)
+        order = sorted(fields, key=lambda name: fields[name][1])  # in the record's order: a buffer
         return np.dtype(
             {
-                "names": list(fields),
-                "formats": [f for f, _ in fields.values()],
-                "offsets": [o for _, o in fields.values()],
+                "names": order,
+                "formats": [fields[name][0] for name in order],
+                "offsets": [fields[name][1] for name in order],
                 "itemsize": self.recsize,
             }
         )
@@ -800,9 +809,17 @@ class _RecordFile:
                 return int(self.dtype[group].shape[1])
         return int(self.dtype[name].shape[0])
 
+    def write_fixed(self, name: str, values: np.ndarray) -> None:
+        """The values of fixed (not record) variable ``name``, in its type and shape."""
+        v = self.fixed[name]
+        data = np.ascontiguousarray(np.asarray(values).astype(_NC_DTYPES[v.kind]).reshape(v.shape))
+        if data.nbytes != v.nbytes or v.vsize != v.nbytes:
+            raise ValueError(f"{name}: {data.nbytes} bytes of values for a variable of {v.nbytes}")
+        os.pwrite(self.fh.fileno(), data.tobytes(), v.begin)
+
     def write(self, first: int, records: np.ndarray) -> None:
         """Records ``first`` … of the structured array ``records`` (dtype :attr:`dtype`)."""
-        os.pwrite(self.fh.fileno(), records.tobytes(), self.begin + first * self.recsize)
+        os.pwrite(self.fh.fileno(), memoryview(records).cast("B"), self.begin + first * self.recsize)
 
     def set_count(self, n: int) -> None:
         """The header's record count, n if it is more than the file holds (a resumed run's file keeps the
