@@ -16,14 +16,22 @@ a kernel), then ``--repeat`` times, of which the best is kept. For each run:
 
 and prints outside / stepping. The first run's numbers (imports inside ``main`` included) are printed too.
 
-Measured (2-core machine shared with other work, warm cache, best of 3, 10 000 steps, 10 001 records):
+Measured (2-core machine shared with other work, load average 1–1.7, warm cache, best of 3, 10 000 steps,
+10 001 records; "before": the code whose records went to the sinks one by one, stepping timed around
+``ChunkRunner.run``):
 
-==============================  =========  ======  ========  =======  =======
-code                            total (s)  compile stepping  outside  ratio
-==============================  =========  ======  ========  =======  =======
-records one by one (before)     1.86       0.002   0.236     1.62     6.9
-records per chunk (after)       0.29       0.002   0.232     0.06     0.24
-==============================  =========  ======  ========  =======  =======
+    code                         total      stepping               outside        per record  outside/stepping
+    records one by one (before)  1.56 s     0.247 s (24.7 µs/step)  1.32 s         130 µs      5.3
+    records per chunk (after)    0.27–0.29 s  0.23–0.24 s (23–24)  0.036–0.044 s  1.7–2.5 µs  0.16–0.18
+
+(compile 0.001 s in both: the kernels are in memory after the first run.)
+
+Of the 36–44 ms left, about 20 ms do not depend on the records (``--steps 100``: 19 ms; before 35 ms):
+the parser, the model file read and validated, the results file created (header through the netCDF
+library), the final checkpoint (with its fsync). The first run in a process adds the imports done inside
+``main`` and loading the kernels from numba's cache (0.3 s). A whole process (``reissner run ... --no-plots``
+from the shell) takes 2.0–2.3 s, 3.3 s before; the package import (numba, scipy, pydantic, netCDF4) is
+most of the difference between that and ``total``.
 """
 
 from __future__ import annotations

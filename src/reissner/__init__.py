@@ -8,7 +8,6 @@ check``) does not load the whole package.
 from __future__ import annotations
 
 import importlib
-from importlib.metadata import PackageNotFoundError, version
 from typing import TYPE_CHECKING
 
 #: Each public name and the module it comes from.
@@ -91,6 +90,8 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs: the same nam
 
 
 def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version  # ≈ 20 ms: only when asked
+
     try:
         return version("reissner")
     except PackageNotFoundError:  # running from a source tree without installation
