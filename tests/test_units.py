@@ -131,3 +131,18 @@ def test_modes_file_and_figure_follow_it(tmp_path):
     assert ax.get_xlabel() == "$x$ (mm)"
     ax = modes_figure(result, model, unit_system="consistent").axes[-1]
     assert ax.get_xlabel() == "$x$" and "rad/s" not in ax.get_title()
+
+
+@pytest.mark.parametrize("system, length", [("N-mm-s-tonne", "mm"), ("consistent", None)])
+def test_a_static_path_file_and_its_figure_follow_it(tmp_path, system, length):
+    """Lee's frame by arc length, a few steps: the streamed static file and path.png."""
+    model = tmp_path / "lee.toml"
+    model.write_text(f"unit_system = {system!r}\n" + (EXAMPLES / "lee_frame.toml").read_text())
+    out = tmp_path / "out"
+    assert main(["run", str(model), "--out", str(out), "-q", "--set", "analysis.max_steps=4"]) == 0
+    with netCDF4.Dataset(out / "results.nc") as ds:
+        assert ds.getncattr("unit_system") == system
+        for name in ("x", "path_displacement", "x0"):
+            assert getattr(ds[name], "units", None) == length, name
+        assert ds["theta"].units == "rad" and ds["load_factor"].units == "1"
+    assert (out / "path.png").is_file()

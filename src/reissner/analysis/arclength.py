@@ -487,8 +487,8 @@ def plot_path(
 ) -> Path:
     """Load–displacement figure: ``load_scale·λ`` against the monitored displacement (steps marked; limit
     points circled). ``node_label`` names the monitored node (``beam1.end``; default ``node i``), ``unit``
-    the displacement's unit (default m, rad for θ: what the results file records). Returns the path of
-    the PNG."""
+    the displacement's unit (default m, rad for θ: what an SI results file records; ``""``: none, a model
+    in unnamed consistent units). Returns the path of the PNG."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -504,10 +504,10 @@ def plot_path(
     for i in result.limit_points():
         ax.plot(result.displacement[i], load_scale * result.lam[i], "o", mfc="none", color="C3", ms=6)
     node, dof = result.monitor
-    unit = unit or ("rad" if dof == "theta" else "m")
+    unit = ("rad" if dof == "theta" else "m") if unit is None else unit  # "": a unit not named
     name = f"{node_label} (node {node})" if node_label else f"node {node}"
     quantity = "rotation θ" if dof == "theta" else f"displacement u_{dof}"
-    ax.set_xlabel(f"{quantity} of {name} ({unit})")
+    ax.set_xlabel(f"{quantity} of {name}" + (f" ({unit})" if unit else ""))
     ax.set_ylabel(load_label)
     ax.grid(alpha=0.3)
     ax.axhline(0.0, color="0.6", lw=0.6)

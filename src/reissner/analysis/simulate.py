@@ -601,7 +601,7 @@ def simulate(
         at = (first + ks[:n_rec]) % checkpoint_every == 0 if checkpoint_every else np.zeros(n_rec, dtype=bool)
         rows = (np.flatnonzero(at) + 1).tolist()
         r0 = 0
-        for r1 in [*rows, n_rec] if n_rec else []:
+        for r1 in sorted({*rows, n_rec}) if n_rec else []:
             if r1 > r0:
                 sl = slice(r0, r1)
                 block = acc.make_block(

@@ -564,7 +564,7 @@ def _run_static(args, mf, out: Path, attrs: dict, static_summary, stdout) -> int
             from reissner.analysis.arclength import plot_path
             from reissner.io.memory import read_results
 
-            units = read_results(out)["path_displacement"].attrs.get("units")
+            units = read_results(out)["path_displacement"].attrs.get("units", "")  # none: unnamed units
             label = _node_labels(mf, [static.monitor[0]])[0] or None
             plot_path(static, out / "path.png", title=mf.model.name, node_label=label, unit=units)
     if not args.quiet:
