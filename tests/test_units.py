@@ -146,3 +146,11 @@ def test_a_static_path_file_and_its_figure_follow_it(tmp_path, system, length):
             assert getattr(ds[name], "units", None) == length, name
         assert ds["theta"].units == "rad" and ds["load_factor"].units == "1"
     assert (out / "path.png").is_file()
+
+
+def test_the_run_summary_follows_it(tmp_path, capsys):
+    model = str(model_file(tmp_path, "N-mm-s-tonne"))
+    assert main(["run", model, "--out", str(tmp_path / "o"), "--t-end", "1", "--no-plots"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "N mm (external work W =" in text and "t mm/s" in text and "t mm²/s" in text
+    assert " J " not in text and "kg m" not in text

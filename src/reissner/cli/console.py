@@ -61,15 +61,20 @@ class RunProgress:
     Use as ``progress=`` callback of :func:`reissner.simulate` inside ``with RunProgress(...)``.
     """
 
-    def __init__(self, n_steps: int, t_end: float, enabled: bool = True):
+    def __init__(self, n_steps: int, t_end: float, enabled: bool = True, unit_system: str = "SI"):
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+        from reissner.io.results_schema import quantity_units
+
+        second, self._joule = (
+            f" {quantity_units(q, unit_system) or ''}".rstrip() for q in ("time", "energy")
+        )
         self.enabled = enabled and stderr.is_terminal
         self.t_end = t_end
         # the step count never shrinks: a narrow terminal takes it from the bar (80 columns fit 10⁶ steps)
         digits = len(str(int(n_steps)))
         self._progress = Progress(
-            TextColumn("[bold]t[/] = {task.fields[t]:>9.4g} / {task.fields[t_end]:g} s"),
+            TextColumn("[bold]t[/] = {task.fields[t]:>9.4g} / {task.fields[t_end]:g}" + second),
             BarColumn(bar_width=None),
             MofNCompleteColumn(table_column=Column(min_width=2 * digits + 1, no_wrap=True)),
             TextColumn("steps · Newton {task.fields[its]:>2d} · E = {task.fields[energy]}"),
@@ -105,7 +110,7 @@ class RunProgress:
             return
         self._updated = now
         if self._last_energy is not None:
-            self._energy = f"{self._last_energy:.6g} J"
+            self._energy = f"{self._last_energy:.6g}{self._joule}"
             self._last_energy = None
         self._progress.update(self._task, completed=step, t=t, its=int(iterations), energy=self._energy)
 
@@ -172,9 +177,20 @@ class RunSummary:
         return energy_scale(self._scale_terms)
 
 
-def run_summary(summary: RunSummary, info: dict, wall_time: float, out_dir, status: str) -> Table:
+def run_summary(
+    summary: RunSummary, info: dict, wall_time: float, out_dir, status: str, unit_system: str = "SI"
+) -> Table:
     """Summary table of a dynamic run from the :class:`RunSummary` sink and ``Result.info`` (counters):
-    steps, wall time, energy change/decay, balance residual, momentum change, Newton iterations."""
+    steps, wall time, energy change/decay, balance residual, momentum change, Newton iterations; the
+    model's quantities in the units of ``unit_system`` (:data:`reissner.io.results_schema.UNIT_SYSTEMS`;
+    none named for "consistent"), wall times in s."""
+    from reissner.io.results_schema import quantity_units
+
+    def unit(quantity: str) -> str:
+        text = quantity_units(quantity, unit_system)
+        return "" if text is None else " " + text.replace("^2", "²")
+
+    s_, J, P, H = unit("time"), unit("energy"), unit("momentum"), unit("angular_momentum")
     info = {**summary.info, **info}
     table = Table(
         title=f"{show(info.get('model_name', ''))} — {show(info.get('integrator', ''))}", show_header=False
@@ -184,10 +200,10 @@ def run_summary(summary: RunSummary, info: dict, wall_time: float, out_dir, stat
     steps = int(info.get("steps_done", max(summary.n_saved - 1, 0)))
     table.add_row("status", show(status))
     table.add_row(
-        "steps", f"{steps} of {info.get('n_steps', '?')}, dt = {_g(info.get('dt', float('nan')))} s"
+        "steps", f"{steps} of {info.get('n_steps', '?')}, dt = {_g(info.get('dt', float('nan')))}{s_}"
     )
     if summary.n_saved:
-        table.add_row("time reached", f"{_g(summary.time, 6)} s")
+        table.add_row("time reached", f"{_g(summary.time, 6)}{s_}")
     stepping = float(info.get("wall_time", wall_time))  # the steps alone: compiling is left out
     table.add_row(
         "wall time", f"{wall_time:.2f} s" + (f" ({1e3 * stepping / steps:.3g} ms/step)" if steps else "")
@@ -201,23 +217,23 @@ def run_summary(summary: RunSummary, info: dict, wall_time: float, out_dir, stat
         E0, E, W = first["energy_total"], last["energy_total"], last["work_external"]
         Wr, D, R = last["work_reactions"], last["dissipation"], summary.max_residual
         scale = summary.energy_scale
-        table.add_row("energy E", f"{_g(E0)} → {_g(E)} J (external work W = {_g(W)} J)")
+        table.add_row("energy E", f"{_g(E0)} → {_g(E)}{J} (external work W = {_g(W)}{J})")
         if Wr != 0 or first["work_reactions"] != 0:
-            table.add_row("work of supports and prescribed motion W_r", f"{_g(Wr)} J")
+            table.add_row("work of supports and prescribed motion W_r", f"{_g(Wr)}{J}")
         drift = E - E0 - W - Wr
         table.add_row(
             "energy drift E − E₀ − W − W_r",
-            f"{_g(drift)} J ({_g(drift / scale, 3)} relative to the energy scale {_g(scale)} J)",
+            f"{_g(drift)}{J} ({_g(drift / scale, 3)} relative to the energy scale {_g(scale)}{J})",
         )
         if D != 0:
             table.add_row(
-                "algorithmic dissipation D", f"{_g(D)} J ({100 * D / scale:.3g} % of the energy scale)"
+                "algorithmic dissipation D", f"{_g(D)}{J} ({100 * D / scale:.3g} % of the energy scale)"
             )
-        table.add_row("largest |balance residual|", f"{_g(R, 3)} J ({_g(R / scale, 3)} relative)")
+        table.add_row("largest |balance residual|", f"{_g(R, 3)}{J} ({_g(R / scale, 3)} relative)")
         px0, py0, h0 = first["momentum_x"], first["momentum_y"], first["angular_momentum"]
         px, py, h = last["momentum_x"], last["momentum_y"], last["angular_momentum"]
-        table.add_row("momentum P", f"({_g(px0)}, {_g(py0)}) → ({_g(px)}, {_g(py)}) kg m/s")
-        table.add_row("angular momentum H", f"{_g(h0)} → {_g(h)} kg m²/s (change {_g(h - h0, 3)})")
+        table.add_row("momentum P", f"({_g(px0)}, {_g(py0)}) → ({_g(px)}, {_g(py)}){P}")
+        table.add_row("angular momentum H", f"{_g(h0)} → {_g(h)}{H} (change {_g(h - h0, 3)})")
     if "newton_iterations_mean" in info:
         table.add_row(
             "Newton iterations",

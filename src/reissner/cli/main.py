@@ -393,7 +393,7 @@ def _run_dynamic(args, mf, out: Path, attrs: dict, run_summary, stdout, stderr) 
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        with RunProgress(n_steps, a.t_end, enabled=verbose) as progress:
+        with RunProgress(n_steps, a.t_end, enabled=verbose, unit_system=mf.spec.unit_system) as progress:
             result = simulate(
                 mf.model,
                 a.make_integrator(),
@@ -436,7 +436,7 @@ def _run_dynamic(args, mf, out: Path, attrs: dict, run_summary, stdout, stderr) 
     if not args.no_plots and summary.n_saved:
         _plots(out, notice=True, data=sinks[2].results if len(sinks) > 2 else None)
     if verbose:
-        stdout.print(run_summary(summary, result.info, wall, out, status))
+        stdout.print(run_summary(summary, result.info, wall, out, status, mf.spec.unit_system))
     if failed:
         stderr.print(f"[red]simulation failed[/]: {show(failed)}", soft_wrap=True)
         return EXIT_FAILED
