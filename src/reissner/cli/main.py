@@ -270,6 +270,7 @@ def _file_attrs(mf, command: str) -> dict:
         "plot_elements": list(o.elements),
         "plot_node_labels": json.dumps(_node_labels(mf, o.nodes)),
         "snapshots": o.snapshots,
+        "unit_system": mf.spec.unit_system,  # the units attributes of the results follow it
     }
     if o.snapshot_times is not None:
         attrs["snapshot_times"] = list(o.snapshot_times)
@@ -392,7 +393,7 @@ def _run_dynamic(args, mf, out: Path, attrs: dict, run_summary, stdout, stderr) 
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        with RunProgress(n_steps, a.t_end, enabled=verbose) as progress:
+        with RunProgress(n_steps, a.t_end, enabled=verbose, unit_system=mf.spec.unit_system) as progress:
             result = simulate(
                 mf.model,
                 a.make_integrator(),
@@ -410,6 +411,7 @@ def _run_dynamic(args, mf, out: Path, attrs: dict, run_summary, stdout, stderr) 
                 checkpoint_every=every,
                 resume=resume,
                 checkpoint_inputs=inputs,
+                poll="chunk",  # the bar and Ctrl-C need no Python per step
             )
     except SimulationError as exc:
         failed, result = str(exc), exc.result
@@ -434,7 +436,7 @@ def _run_dynamic(args, mf, out: Path, attrs: dict, run_summary, stdout, stderr) 
     if not args.no_plots and summary.n_saved:
         _plots(out, notice=True, data=sinks[2].results if len(sinks) > 2 else None)
     if verbose:
-        stdout.print(run_summary(summary, result.info, wall, out, status))
+        stdout.print(run_summary(summary, result.info, wall, out, status, mf.spec.unit_system))
     if failed:
         stderr.print(f"[red]simulation failed[/]: {show(failed)}", soft_wrap=True)
         return EXIT_FAILED
@@ -562,7 +564,7 @@ def _run_static(args, mf, out: Path, attrs: dict, static_summary, stdout) -> int
             from reissner.analysis.arclength import plot_path
             from reissner.io.memory import read_results
 
-            units = read_results(out)["path_displacement"].attrs.get("units")
+            units = read_results(out)["path_displacement"].attrs.get("units", "")  # none: unnamed units
             label = _node_labels(mf, [static.monitor[0]])[0] or None
             plot_path(static, out / "path.png", title=mf.model.name, node_label=label, unit=units)
     if not args.quiet:
