@@ -224,7 +224,6 @@ def test_output_size_warning_and_bounded_memory(caplog):
 def test_a_body_that_travels_far_still_converges():
     """The residual's round-off grows with the coordinates; the convergence floor follows the current
     configuration, so a beam thrown 25 km from the origin converges as it did at the start."""
-    from reissner.assembly import Assembly
 
     model = flying_beam(10)
     for n in range(model.n_nodes):
@@ -241,11 +240,6 @@ def test_a_body_that_travels_far_still_converges():
     )
     assert r.status == "completed" and r.q[-1, :, 0].min() > 2.4e4
     assert r.info["newton_iterations_max"] <= 6
-    asm = Assembly(model)
-    q = r.q[-1].ravel()
-    floor0 = asm.force_floor
-    asm.update_floor(q)
-    assert asm.force_floor > 1e3 * floor0
 
 
 def test_the_printed_resume_command_keeps_the_overrides(tmp_path):

@@ -168,8 +168,9 @@ def test_newton_corrects_once_before_the_floor_may_stop_it():
     system = LinearSystem(np.array([[0, 1]]), 2, method="sparse")
 
     def fun(x, need):
+        fun.round_off = (1.0, 0.0, 0.0)  # a floor of 1 N
         return a @ x - b, system.assemble(a[None]) if need else None, float(np.abs(b).max())
 
-    x, info = newton_solve(fun, np.zeros(2), system, NewtonOptions(), floor=1.0)
+    x, info = newton_solve(fun, np.zeros(2), system, NewtonOptions())
     assert info.iterations == 1
     np.testing.assert_allclose(x, np.linalg.solve(a, b), rtol=1e-12)

@@ -295,10 +295,9 @@ def constrained_model_with_springs():
 def test_compiled_step_with_springs_agrees_with_the_python_step(integrator, which):
     """The compiled step (springs in the compiled model) against the Python step with the numpy kernel:
     q, energies, work and dissipation to 1e-12, v to 1e-10 (the trapezoidal rule's v = 2Δq/Δt − v_n
-    amplifies the round-off of q), same Newton iterations. Reactions to a small fraction
-    of the residual's round-off level force_floor: they are sums of element forces EA·Γ that cancel at the
-    support, so the two kernels' round-off in q moves them by ~1e-10 N with or without springs (a missing
-    spring force on a support would be ~1e8 times the tolerance)."""
+    amplifies the round-off of q), same Newton iterations. Reactions to 1e-6 N: they are sums of element
+    forces EA·Γ that cancel at the support, so the two kernels' round-off in q moves them by ~1e-10 N with
+    or without springs (a missing spring force on a support would be ~1e8 times the tolerance)."""
     rng = np.random.default_rng(5)
     model = free_model_with_springs() if which == "free" else constrained_model_with_springs()
     fast = Assembly(model)
@@ -317,7 +316,7 @@ def test_compiled_step_with_springs_agrees_with_the_python_step(integrator, whic
         np.testing.assert_allclose(
             i_fast.stress, i_ref.stress, rtol=0, atol=1e-9 * np.abs(i_ref.stress).max()
         )
-        np.testing.assert_allclose(i_fast.reactions, i_ref.reactions, rtol=0, atol=0.05 * fast.force_floor)
+        np.testing.assert_allclose(i_fast.reactions, i_ref.reactions, rtol=0, atol=1e-6)
         for name in ("work", "dissipation_alpha", "dissipation_beta", "work_reactions"):
             a, b = getattr(i_fast, name), getattr(i_ref, name)
             assert abs(a - b) <= 1e-12 * max(1.0, abs(b)), name

@@ -111,7 +111,9 @@ def test_model_level_errors():
 def test_time_functions_values():
     t = np.array([-1.0, 0.0, 0.5, 1.0, 2.0])
     np.testing.assert_allclose(reissner.Ramp(0.0, 1.0)(t), [0, 0, 0.5, 1, 1])
-    np.testing.assert_allclose(reissner.RectangularPulse(0.0, 1.0, 3.0)(t), [0, 1.5, 3, 1.5, 0])  # jumps: means
+    np.testing.assert_allclose(
+        reissner.RectangularPulse(0.0, 1.0, 3.0)(t), [0, 1.5, 3, 1.5, 0]
+    )  # jumps: means
     np.testing.assert_allclose(reissner.Hat(0.0, 0.5, 1.0)(t), [0, 0, 1, 0, 0])
     np.testing.assert_allclose(reissner.Sine(0.25)(t), np.sin(0.5 * np.pi * t))
     np.testing.assert_allclose(reissner.PiecewiseLinear((0.0, 1.0), (2.0, 4.0))(t), [2, 2, 3, 4, 4])

@@ -34,7 +34,7 @@ from reissner.analysis.static import OnStep, StaticResult, StaticStep
 from reissner.assembly.assembler import Assembly
 from reissner.model._validate import check_finite, check_int, check_positive
 from reissner.model.model import DOF_NAMES, Model
-from reissner.solvers.newton import NewtonFailure, NewtonOptions
+from reissner.solvers.newton import ROUND, NewtonFailure, NewtonOptions
 
 __all__ = ["PathResult", "solve_arclength", "solve_displacement_control", "plot_path"]
 
@@ -151,7 +151,8 @@ class _Path:
         return q
 
     def evaluate(self, x: np.ndarray, lam: float, need_matrix: bool = True):
-        """R [nf], P [nf] (∂R/∂λ = −P), matrix storage or None, force scale (N)."""
+        """R [nf], P [nf] (∂R/∂λ = −P), matrix storage or None, force scale (N); ``self.floor`` the
+        round-off of R (N, :func:`~reissner.solvers.newton.round_off`)."""
         asm = self.asm
         q = self.full(x)
         f, out = asm.internal(q, need_matrix)
@@ -162,6 +163,8 @@ class _Path:
             P = P + ff
         R = (f - lam * P)[self.free]
         scale = max(float(np.abs(f[self.free]).max()), float(np.abs(lam * P[self.free]).max()))
+        absum = (asm.absolute_force(out, q) + np.abs(lam * P))[self.free]
+        self.floor = ROUND * float(absum.max(initial=0.0))
         A = None
         if need_matrix:
             A = asm.system.assemble(out.tangent)
@@ -184,7 +187,6 @@ class _Path:
         """Newton on (u, λ) from (x, lam) with ``constraint(dx, dlam, a, b) -> δλ`` (None: no real root).
         Returns (x, lam, iterations); raises NewtonFailure."""
         opt = self.newton
-        floor = self.asm.force_floor
         x = x.copy()
         history = []
         for it in range(opt.max_iterations + 1):
@@ -193,7 +195,7 @@ class _Path:
             history.append(res)
             if not np.isfinite(res):
                 raise NewtonFailure(f"residual is not finite at iteration {it}", _info(history, it))
-            if res <= max(opt.rtol * scale, floor) and it > 0:
+            if res <= max(opt.rtol * scale, self.floor) and it > 0:
                 return x, lam, it
             if it == opt.max_iterations:
                 break

@@ -627,7 +627,6 @@ def _state(t: float, q: np.ndarray, v: np.ndarray, a: np.ndarray, like: State, q
 def _advance(integrator, assembly, state, h, newton, control, acc, cutbacks, depth):
     """One step of length h, split in halves on failure down to ``control.max_cutbacks`` levels.
     Returns (new state, Newton iterations summed over the sub-steps)."""
-    assembly.update_floor(state.q)
     try:
         new_state, info = integrator.step(assembly, state, h, newton)
     except NewtonFailure as exc:

@@ -11,7 +11,7 @@ import numpy as np
 from reissner.assembly.assembler import Assembly
 from reissner.model._validate import check_finite, check_int
 from reissner.model.model import Model
-from reissner.solvers.newton import NewtonFailure, NewtonOptions, newton_solve
+from reissner.solvers.newton import ROUND, NewtonFailure, NewtonOptions, newton_solve
 
 __all__ = ["StaticResult", "StaticStep", "solve_static"]
 
@@ -107,6 +107,8 @@ def solve_static(
                 load = fe + lam * ff
             R = (f - load)[free]
             scale = max(float(np.abs(f[free]).max()), float(np.abs(load[free]).max()))
+            absum = (asm.absolute_force(out, qq) + np.abs(load))[free]  # the round-off of R: its terms
+            fun.round_off = (ROUND * float(absum.max(initial=0.0)), 0.0, 0.0)
             A = None
             if need_matrix:
                 A = asm.system.assemble(out.tangent)
@@ -122,9 +124,7 @@ def solve_static(
         if target > 1.0 - 1e-12:  # land exactly on λ = 1, not on a sum of increments
             target = 1.0
         try:
-            x, info = newton_solve(
-                make_fun(target), q[free], asm.system, newton, asm.length_scale, asm.force_floor
-            )
+            x, info = newton_solve(make_fun(target), q[free], asm.system, newton, asm.length_scale)
         except NewtonFailure as exc:
             if depth >= max_cutbacks:
                 failure = NewtonFailure(

@@ -115,7 +115,7 @@ class Assembly:
 
     Attributes: elements (:class:`ElementData`); n_dofs; free [nf] and fixed global dof indices;
     mass (scipy CSR [n_dofs, n_dofs], kg and kg m²); system (:class:`LinearSystem` on the free dofs);
-    length_scale (m) and force_floor (N) for convergence tests; element_functions
+    length_scale (m) for convergence tests; element_functions
     (:class:`ElementFunctions`) the compiled element forces the vectorised operators call.
     """
 
@@ -274,17 +274,6 @@ class Assembly:
         span = float(np.ptp(xy, axis=0).max()) if xy.shape[0] > 1 else 0.0
         e = self.elements if not self.has_higher_order else self._segment_properties()
         self.length_scale = max(span, float(e.length.max()))
-        # Round-off level of a residual entry: strains come from differences of positions of size
-        # ~(|x| + ℓ) over element lengths L_e (node spacings), so f_int carries an error ~ ε·EA·(|x| + ℓ)/L_e.
-        stiff = float(np.max([e.EA.max(), e.GA.max(), (e.EI / e.length**2).max()]))
-        for sp in self.spring_groups:  # a spring force k·u carries the round-off ε·k·(|x| + ℓ) of u
-            stiff = max(stiff, float(np.abs(sp.stiffness_matrix).max()) * float(e.length.min()))
-        reach = float(np.abs(xy).max()) + self.length_scale
-        self._floor_per_reach = 8.0 * np.finfo(float).eps * stiff / float(e.length.min())
-        self._reach0 = reach
-        self._reach = reach
-        self.force_floor = self._floor_per_reach * reach
-        self._mass_row_max = float(np.abs(self.mass).sum(axis=1).max())
 
     def _group_dofs(self) -> list[np.ndarray]:
         """Global dof tables of all element groups in the flat layout: linear, higher-order, springs
@@ -334,20 +323,48 @@ class Assembly:
                 "(energy-conserving, energy-decaying, midpoint, trapezoidal, Newmark/HHT/generalized-alpha)"
             )
 
-    def update_floor(self, q: np.ndarray) -> None:
-        """Re-derive the round-off floors for configuration q [n_dofs]: they scale with the size of the
-        coordinates, which grows for a body that travels (a flying beam 8 km from the origin carries
-        800× the round-off of one at 10 m, and Newton would stall above a floor set at the start)."""
-        nd = self.node_dofs
-        reach = max(self._reach0, float(np.abs(q[nd[:, :2]]).max()) + self.length_scale)
-        if reach != self._reach:
-            self._reach = reach
-            self.force_floor = self._floor_per_reach * reach
+    def absolute_force(self, out, q: np.ndarray | None = None) -> np.ndarray:
+        """Σ over the elements and springs of the absolute values of their force terms at each dof
+        [n_dofs], for an element output of :meth:`algorithmic` or :meth:`internal`: the scale of the
+        round-off of the force assembled from them (:func:`reissner.solvers.newton.round_off`). With the
+        configuration q [n_dofs] of a step whose unknowns are the positions, the linear elements' strains'
+        terms too: their strains come from positions resolved to ε|x|, (EA + GA)(|x_a| + |x_b|)/L on the
+        forces, EI(|θ_a| + |θ_b|)/L plus ½L times that on the moments (the higher-order elements count
+        their force terms only)."""
+        if not isinstance(out, GroupedForce):
+            a = np.bincount(
+                self.elements.dofs.ravel(), weights=np.abs(out.force).ravel(), minlength=self.n_dofs
+            )
+        else:
+            a = np.zeros(self.n_dofs)
+            for d, o in zip(self._group_dofs(), out.parts + out.springs, strict=True):
+                a += np.bincount(d.ravel(), weights=np.abs(o.force).ravel(), minlength=self.n_dofs)
+        if q is not None:
+            a += self.position_terms(q)
+        return a
 
-    def inertia_floor(self, mass_coeff: float) -> float:
-        """Round-off level (N) of an inertial term ``mass_coeff · M Δq``: positions of size ~(|x| + ℓ)
-        carry an error ε(|x| + ℓ), amplified by mass_coeff ~ 1/Δt² (1/s²)."""
-        return 8.0 * np.finfo(float).eps * self._reach * self._mass_row_max * mass_coeff
+    def position_terms(self, q: np.ndarray) -> np.ndarray:
+        """The linear elements' strain terms and the springs' displacement terms at each dof [n_dofs] in
+        configuration q [n_dofs] when they are formed from the positions (:meth:`absolute_force`)."""
+        e = self.elements
+        x = np.abs(q[e.dofs])
+        st = (e.EA + e.GA) * (x[:, 0] + x[:, 1] + x[:, 3] + x[:, 4]) / e.length
+        sr = e.EI * (x[:, 2] + x[:, 5]) / e.length + 0.5 * e.length * st
+        terms = np.stack([st, st, sr, st, st, sr], axis=1)
+        a = np.bincount(e.dofs.ravel(), weights=terms.ravel(), minlength=self.n_dofs)
+        for sp in self.spring_groups:  # a spring's u = q − reference from positions resolved to ε|q|
+            k = np.abs(sp.stiffness_matrix[:, 0, 0])
+            t = k * np.abs(q[sp.dofs]).sum(axis=1)
+            a += np.bincount(sp.dofs.ravel(), weights=np.repeat(t, sp.dofs.shape[1]), minlength=self.n_dofs)
+        return a
+
+    @property
+    def mass_abs(self) -> scipy.sparse.csr_matrix:
+        """|M| entrywise [n_dofs, n_dofs]: ``mass_abs @ |v|`` sums the absolute values of the terms of M v."""
+        m = self.__dict__.get("_mass_abs")
+        if m is None:
+            m = self._mass_abs = abs(self.mass).tocsr()
+        return m
 
     # ---------------------------------------------------------------------------------- loads
     def external_force(self, t: float, side: int = 0) -> np.ndarray:

@@ -11,7 +11,9 @@ dofs, ns springs, nn nodes, nl loads):
   (−1 constrained) and mblk [ne, 3, 4] the mass's nonzero 2 × 2 blocks (:func:`_element_tables`);
 - springs: sdofs [ns, 2] (column 1 −1 for a grounded spring), sk [ns] (N/m or N m/rad), sref [ns, 2]
   the dofs' unstressed values;
-- point masses: pmass [nd] on the dof diagonal, pm, pj [nn] per node (kg, kg m²);
+- point masses: pmass [nd] on the dof diagonal, pm, pj [nn] per node (kg, kg m²); mabs [nd] the row sums
+  Σ_j |M_ij| of the whole mass (kg, kg m²: the scale of the round-off of an inertia term,
+  :func:`residual_norms`);
 - the linear system: band_of [nd] row of each free dof in the band storage (−1 constrained), free [nf],
   constrained [nc], band [1] the half bandwidth;
 - loads: table [nl, nd] nodal and distributed loads per unit time-function factor, grav [nd] gravity's
@@ -20,8 +22,6 @@ dofs, ns springs, nn nodes, nl loads):
   fF0 [nfol, 2] the force at θ = 0 per unit time-function factor (N), ftf [nfol] the column of each load's
   time function in the factors the driver tabulates (after the nl of the table's loads);
 - node_dofs [nn, 3], q0 [nd] the reference configuration, is_rot [nd] 1 on rotation dofs;
-- floor [4]: (reach₀ (m), floor per reach (N/m), max mass row sum (kg), length scale ℓ (m)) of the
-  round-off floor of :meth:`Assembly.update_floor` / :meth:`Assembly.inertia_floor`;
 - higher-order group (all Lagrange elements of order 2 and 3, nh of them, padded to order 3): hdofs
   [nh, 16] and hgauss [nh, 3, 16] the tables of :mod:`reissner.elements.lagrange_numba`, hmass
   [nh, 12, 12] consistent mass (kg, kg m²); in a model without them, three empty 1-D arrays (a type of
@@ -46,6 +46,7 @@ from numba.extending import overload
 from reissner.elements.lagrange_numba import MAX_DOFS, lagrange_kernel_u, lagrange_tables
 from reissner.elements.linear_numba import compensated_properties, element_kernel_u
 from reissner.solvers.kernel_args import field_type
+from reissner.solvers.newton import ENERGY_ROUND, ROUND
 
 __all__ = [
     "CompiledModel",
@@ -53,11 +54,13 @@ __all__ = [
     "compiled_reason",
     "follower_time_functions",
     "measures",
-    "round_off_floor",
     "split_compiled_model",
+    "residual_norms",
+    "rounded_sizes",
+    "ROUND",
+    "ENERGY_ROUND",
 ]
 
-_EPS8 = 8.0 * np.finfo(float).eps
 
 
 class CompiledModel(NamedTuple):
@@ -67,6 +70,7 @@ class CompiledModel(NamedTuple):
     edofs: np.ndarray
     emass: np.ndarray
     pmass: np.ndarray
+    mabs: np.ndarray
     sdofs: np.ndarray
     sk: np.ndarray
     sref: np.ndarray
@@ -84,7 +88,6 @@ class CompiledModel(NamedTuple):
     pj: np.ndarray
     q0: np.ndarray
     is_rot: np.ndarray
-    floor: np.ndarray
     hdofs: np.ndarray
     hgauss: np.ndarray
     hmass: np.ndarray
@@ -177,6 +180,7 @@ def _build(assembly, band_of=None, band=None, free=None, constrained=None) -> Co
         edofs=np.ascontiguousarray(assembly.elements.dofs, dtype=np.int64),
         emass=np.ascontiguousarray(emass, dtype=float),
         pmass=np.ascontiguousarray(assembly.point_mass, dtype=float),
+        mabs=np.ascontiguousarray(np.asarray(abs(assembly.mass).sum(axis=1)).ravel(), dtype=float),
         sdofs=sdofs,
         sk=sk,
         sref=sref,
@@ -194,9 +198,6 @@ def _build(assembly, band_of=None, band=None, free=None, constrained=None) -> Co
         pj=np.ascontiguousarray(pt[:, 1]),
         q0=np.ascontiguousarray(assembly.q0, dtype=float),
         is_rot=is_rot,
-        floor=np.array(
-            [assembly._reach0, assembly._floor_per_reach, assembly._mass_row_max, assembly.length_scale]
-        ),
         **_lagrange_arrays(assembly),
         **_element_tables(emass, assembly.elements.dofs, band_of),
     )
@@ -257,24 +258,6 @@ def to_segments(m: CompiledModel, rows: np.ndarray) -> np.ndarray:
     out = np.empty_like(rows)
     out[m.row_seg] = rows
     return out
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def round_off_floor(m, q, mass_coeff):  # pragma: no cover
-    """Round-off level (N) of a step residual in configuration q [nd] whose inertia carries the factor
-    mass_coeff (1/s²): :meth:`Assembly.update_floor` followed by ``force_floor + inertia_floor``."""
-    big = 0.0
-    nd_ = m.node_dofs
-    for n in range(nd_.shape[0]):
-        for c in range(2):
-            a = abs(q[nd_[n, c]])
-            if a != a:
-                big = np.nan
-            elif a > big:
-                big = a
-    r = big + m.floor[3]
-    reach = r if r > m.floor[0] else m.floor[0]
-    return m.floor[1] * reach + _EPS8 * reach * m.floor[2] * mass_coeff
 
 
 @njit(cache=True, error_model="numpy")
@@ -452,15 +435,53 @@ def begin_matrix(m, ab, mass_coeff):  # pragma: no cover
         ab[band_of[g], kv] = mass_coeff * pmass[g]
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def force_terms(props, e, xa, xb, ut, ur):  # pragma: no cover
+    """The sums of the absolute values of the terms that make up the force entries of linear element e in
+    the configurations given by the rows 0 of xa, xb [1, 6] (as the element kernels take them:
+    displacements and increments, or positions and their increments): (translational entries (N),
+    rotational entries (N m)). Its strains are sums of terms of the size of r′ and of the rotations (rad),
+    so that the round-off of N and Q is ε (EA + GA) times those sizes, not ε |N| (a strain can be far
+    smaller than its terms); that of an end moment ε EI (|κ₀| + |θ|/L) plus ½L times the forces'.
+    ut (m), ur (rad): the sizes of the element's entries that are rounded one by one at each evaluation,
+    translations and rotations — Newton's unknown (resolved to ε per entry, so that K ε|Δq| is where the
+    residual stalls, even where xa, xb are its differences or a sum that cancels, u + ½Δq ≈ 0) and any
+    configuration formed anew from it (u + ½Δq, positions): r′ then carries ε ut/L, far more than ε|r′|
+    on a fine mesh that has moved."""
+    L, EA, GA, EI, k0 = props[e, 0], props[e, 4], props[e, 5], props[e, 6], props[e, 12]
+    ra = (
+        abs(xa[0, 3] - xa[0, 0])
+        + abs(xa[0, 4] - xa[0, 1])
+        + abs(xb[0, 3] - xb[0, 0])
+        + abs(xb[0, 4] - xb[0, 1])
+        + ut
+    )
+    th = abs(xa[0, 2]) + abs(xa[0, 5]) + abs(xb[0, 2]) + abs(xb[0, 5]) + ur
+    st = (EA + GA) * (ra / L + th)
+    return st, EI * (abs(k0) + th / L) + 0.5 * L * st
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def rounded_sizes(x, w):  # pragma: no cover
+    """(Σ |x| over the translations, over the rotations) of the element row x [1, 6], times w ≥ 0: the ut,
+    ur of :func:`force_terms`."""
+    return (
+        w * (abs(x[0, 0]) + abs(x[0, 1]) + abs(x[0, 3]) + abs(x[0, 4])),
+        w * (abs(x[0, 2]) + abs(x[0, 5])),
+    )
+
+
 @njit(cache=True, error_model="numpy")
 def add_beams_u(
-    m, w, u, du, wa, wb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
+    m, w, u, du, wa, wb, alpha, s, kscale, mass_coeff, dv, fint, inertia, fabs, stress, dstrain, need, inert
 ):  # pragma: no cover
     """The beam groups' algorithmic force f(q_a, q_b; α) [nd] added to fint between the configurations
     q_a = q0 + u + wa du and q_b = q_a + wb du (u [nd] the displacements from the reference, du [nd] the
     step's increments), by the kernels on displacements
     (:func:`~reissner.elements.linear_numba.element_kernel_u`, whose strains keep their relative precision
-    however small the motion); if inert, their consistent-mass product M dv added to inertia; if need,
+    however small the motion); the sums of the absolute values of the terms of each force entry added to
+    fabs [nd] (:func:`force_terms`; the residual's round-off floor, :func:`residual_norms`); if inert,
+    their consistent-mass product M dv added to inertia; if need,
     ``kscale · (∂f/∂q_b + s ∂f/∂q_a) + mass_coeff · M`` added to the band storage w.ab; stress, dstrain
     [n_rows, 3] the element outputs (rows of the linear elements, then the higher-order Gauss points' rows
     of :func:`add_lagrange_beams_u`)."""
@@ -468,12 +489,27 @@ def add_beams_u(
     kv = 2 * m.band[0]
     ab = w.ab
     xa, xb, fe, Ke = w.r6[0], w.r6[1], w.r6[2], w.Ke
+    dw = abs(wa) + abs(wb)  # du is Newton's unknown, rounded per entry (force_terms)
+    xd = w.r6[3]
     for e in range(edofs.shape[0]):
         for a in range(6):
             g = edofs[e, a]
             xa[0, a] = u[g] + wa * du[g]
             xb[0, a] = wb * du[g]
+            xd[0, a] = du[g]
         element_kernel_u(props, e, xa, xb, 0, alpha, s, need, fe, Ke, stress, dstrain, 0)
+        ut, ur = rounded_sizes(xd, dw)
+        if wa != 0.0:  # q_a = u + wa du formed per evaluation, rounded to ε|q_a|
+            ft, fr = rounded_sizes(xa, 1.0)
+            ut += ft
+            ur += fr
+        st, sr = force_terms(props, e, xa, xb, ut, ur)
+        fabs[edofs[e, 0]] += st
+        fabs[edofs[e, 1]] += st
+        fabs[edofs[e, 2]] += sr
+        fabs[edofs[e, 3]] += st
+        fabs[edofs[e, 4]] += st
+        fabs[edofs[e, 5]] += sr
         for a in range(6):
             fint[edofs[e, a]] += fe[0, a]
         if inert:  # M Δv by the mass's 2 × 2 blocks (the other 24 entries are zero)
@@ -485,25 +521,72 @@ def add_beams_u(
         if need:
             add_element_matrix(eband, emass, kv, ab, e, Ke, kscale, mass_coeff)
     higher_order_beams_u(
-        m, w, u, du, wa, wb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
+        m,
+        w,
+        u,
+        du,
+        wa,
+        wb,
+        alpha,
+        s,
+        kscale,
+        mass_coeff,
+        dv,
+        fint,
+        inertia,
+        fabs,
+        stress,
+        dstrain,
+        need,
+        inert,
     )
 
 
 @njit(cache=True, error_model="numpy")
 def add_lagrange_beams_u(
-    m, w, u, du, wa, wb, alpha, s, kscale, mass_coeff, dv, fint, inertia, stress, dstrain, need, inert
+    m, w, u, du, wa, wb, alpha, s, kscale, mass_coeff, dv, fint, inertia, fabs, stress, dstrain, need, inert
 ):  # pragma: no cover
     """:func:`add_beams_u` for the higher-order group (called by it): the force of
-    :func:`~reissner.elements.lagrange_numba.lagrange_kernel_u` added to fint, M dv to inertia (if inert),
-    the tangent and mass to the band storage (if need); the Gauss points' outputs in their rows of stress,
+    :func:`~reissner.elements.lagrange_numba.lagrange_kernel_u` added to fint (the sums of the absolute
+    values of its terms, as :func:`force_terms` takes them, to fabs), M dv to inertia (if inert), the
+    tangent and mass to the band storage (if need); the Gauss points' outputs in their rows of stress,
     dstrain. w.Kb[0] holds the element tangent."""
-    hd, hm, band_of = m.hdofs, m.hmass, m.band_of
+    hd, hm, hg, band_of = m.hdofs, m.hmass, m.hgauss, m.band_of
     ab = w.ab
     Ke = w.Kb[0]
     kv = 2 * m.band[0]
+    dw = abs(wa) + abs(wb)
     for e in range(hd.shape[0]):
         lagrange_kernel_u(m.hgauss, hd, e, m.q0, u, du, wa, wb, alpha, s, need, fint, Ke, stress, dstrain)
-        nd = 3 * (hd[e, 12] + 1)
+        n = hd[e, 12] + 1
+        nd = 3 * n
+        # the element's force terms: its stiffest Gauss point's (EA + GA), EI over the node spacing
+        # (the Gauss points' data: gp[0] the weight·J, gp[4:7] EA, GA, EI)
+        k = 0.0
+        kr = 0.0
+        for gpt in range(hd[e, 12]):
+            gp = hg[e, gpt]
+            k = max(k, gp[4] + gp[5])
+            kr = max(kr, gp[6])
+        ra = 0.0
+        th = 0.0
+        span = 0.0
+        for a in range(n):
+            ix, iy, it = hd[e, 3 * a], hd[e, 3 * a + 1], hd[e, 3 * a + 2]
+            # the configuration's entries and the unknown's (rounded per entry: force_terms)
+            ra = max(
+                ra,
+                abs(u[ix] + wa * du[ix]) + abs(u[iy] + wa * du[iy]) + dw * (abs(du[ix]) + abs(du[iy])),
+            )
+            th = max(th, abs(u[it] + wa * du[it]) + dw * abs(du[it]))
+            span = max(span, abs(m.q0[ix] - m.q0[hd[e, 0]]) + abs(m.q0[iy] - m.q0[hd[e, 1]]))
+        h = span / (n - 1)  # node spacing
+        st = k * (2.0 * ra / h + th)
+        sr = kr * th / h + 0.5 * span * st
+        for a in range(n):
+            fabs[hd[e, 3 * a]] += st
+            fabs[hd[e, 3 * a + 1]] += st
+            fabs[hd[e, 3 * a + 2]] += sr
         if inert:
             for a in range(nd):
                 t = 0.0
@@ -552,20 +635,23 @@ def mass_times(m, v, out):  # pragma: no cover
 
 
 @njit(cache=True, error_model="numpy")
-def internal_force_u(m, w, qn, qlo, u, out, stress):  # pragma: no cover
+def internal_force_u(m, w, qn, qlo, u, out, fabs, stress):  # pragma: no cover
     """out = f_int(q) [nd] of the beams and springs at q = q0 + u, u [nd] the displacements
-    (q0 + u = qn + qlo, qn [nd] rounded, qlo its compensation); stress [n_rows, 3] the resultants."""
+    (q0 + u = qn + qlo, qn [nd] rounded, qlo its compensation), fabs [nd] the sums of the absolute values
+    of its terms; stress [n_rows, 3] the resultants."""
     for g in range(u.shape[0]):
         out[g] = 0.0
+        fabs[g] = 0.0
     no = u.shape[0] < 0  # a runtime False
-    add_beams_u(m, w, u, u, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, u, out, out, stress, w.el[4], no, no)
-    add_springs_u(m, w.ab, qn, qlo, u, 0.0, 0.0, out, no)
+    add_beams_u(m, w, u, u, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, u, out, out, fabs, stress, w.el[4], no, no)
+    add_springs_u(m, w.ab, qn, qlo, u, 0.0, 0.0, out, fabs, no)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def add_springs_u(m, ab, qn, qlo, du, wd, tw, fint, need):  # pragma: no cover
+def add_springs_u(m, ab, qn, qlo, du, wd, tw, fint, fabs, need):  # pragma: no cover
     """The springs' force K u, u = (qn − reference) + qlo + wd du (qn [nd] rounded, qlo its compensation,
-    du [nd] the step's increments), added to fint, and tw · K to the band storage ab (if need)."""
+    du [nd] the step's increments), added to fint (its terms' absolute values to fabs), and tw · K to the
+    band storage ab (if need)."""
     sdofs, sk, sref, band_of = m.sdofs, m.sk, m.sref, m.band_of
     kv = 2 * m.band[0]
     for k in range(sdofs.shape[0]):
@@ -574,6 +660,7 @@ def add_springs_u(m, ab, qn, qlo, du, wd, tw, fint, need):  # pragma: no cover
         u0 = ((qn[g0] - sref[k, 0]) + qlo[g0]) + wd * du[g0]
         if g1 < 0:  # grounded: K = k [[1]]
             fint[g0] += st * u0
+            fabs[g0] += abs(st) * (abs(u0) + abs(wd * du[g0]))  # the increment's rounding too
             if need:
                 r0 = band_of[g0]
                 if r0 >= 0:
@@ -582,6 +669,11 @@ def add_springs_u(m, ab, qn, qlo, du, wd, tw, fint, need):  # pragma: no cover
         u1 = ((qn[g1] - sref[k, 1]) + qlo[g1]) + wd * du[g1]
         fint[g0] += st * u0 + -st * u1  # K = k [[1, −1], [−1, 1]]
         fint[g1] += -st * u0 + st * u1
+        t = abs(st) * (
+            abs(u0) + abs(u1) + abs(wd * du[g0]) + abs(wd * du[g1])
+        )  # the increments' rounding too
+        fabs[g0] += t
+        fabs[g1] += t
         if need:
             t = tw * st
             r0, r1 = band_of[g0], band_of[g1]
@@ -625,12 +717,19 @@ def gather_free(m, x, q):  # pragma: no cover
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def residual_norms(m, full, rhs, a, ca, b, cb, c, cc, d, cd):  # pragma: no cover
+def residual_norms(m, full, rhs, a, ca, b, cb, c, cc, d, cd, absum, dx, energy, ctl):  # pragma: no cover
     """rhs[band] = full[free]; returns (max |full| over the free dofs (NaN if any is NaN), the force scale
     max(|ca a|, |cb b|, |cc c|, |cd d|) over the free dofs) for the terms a, b, c, d [nd] with factors ca,
-    cb, cc, cd that make up the residual."""
+    cb, cc, cd that make up the residual. absum [nd] holds the sums of the absolute values of the terms
+    assembled into each entry: the residual's round-off floor ``ctl[4] = ROUND · max absum`` over the free
+    dofs; if ``energy`` (a scheme with an energy identity whose step error is R·dx, dx [nd] the step's
+    increments), ``ctl[8] = |Σ full dx|`` and its tolerance ``ctl[9] = ENERGY_ROUND · F · Σ |dx|`` (J) over
+    the free dofs, else ``ctl[8] = 0``."""
     res = 0.0
     sc = 0.0
+    amax = 0.0
+    e = 0.0
+    ea = 0.0
     free, band_of = m.free, m.band_of
     for i in range(free.shape[0]):
         g = free[i]
@@ -640,6 +739,13 @@ def residual_norms(m, full, rhs, a, ca, b, cb, c, cc, d, cd):  # pragma: no cove
         if r != r:
             res = np.nan
         sc = max(sc, abs(ca * a[g]), abs(cb * b[g]), abs(cc * c[g]), abs(cd * d[g]))
+        amax = max(amax, absum[g])
+        if energy:
+            e += r * dx[g]
+            ea += abs(dx[g])
+    ctl[4] = ROUND * amax
+    ctl[8] = abs(e)
+    ctl[9] = ENERGY_ROUND * sc * ea
     return res, sc
 
 
@@ -724,7 +830,7 @@ def higher_order_measures(m, q, qlo, v, res):
 
 
 def higher_order_beams_u(
-    m, w, u, du, wa, wb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert
+    m, w, u, du, wa, wb, alpha, s, ks, mc, dv, fint, inertia, fabs, stress, dstrain, need, inert
 ):
     """:func:`add_lagrange_beams_u`, or nothing on a model without higher-order elements (compiled code)."""
     raise NotImplementedError("compiled code only")
@@ -748,13 +854,13 @@ def _ol_measures(m, q, qlo, v, res):
 
 
 @overload(higher_order_beams_u)
-def _ol_beams_u(m, w, u, du, wa, wb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert):
-    def beams(m, w, u, du, wa, wb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert):
+def _ol_beams_u(m, w, u, du, wa, wb, alpha, s, ks, mc, dv, fint, inertia, fabs, stress, dstrain, need, inert):
+    def beams(m, w, u, du, wa, wb, alpha, s, ks, mc, dv, fint, inertia, fabs, stress, dstrain, need, inert):
         add_lagrange_beams_u(
-            m, w, u, du, wa, wb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert
+            m, w, u, du, wa, wb, alpha, s, ks, mc, dv, fint, inertia, fabs, stress, dstrain, need, inert
         )
 
-    def none(m, w, u, du, wa, wb, alpha, s, ks, mc, dv, fint, inertia, stress, dstrain, need, inert):
+    def none(m, w, u, du, wa, wb, alpha, s, ks, mc, dv, fint, inertia, fabs, stress, dstrain, need, inert):
         return None
 
     return beams if _has_group(m) else none

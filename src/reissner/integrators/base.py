@@ -21,7 +21,14 @@ from reissner.assembly.hinges import hinge_split
 from reissner.solvers.compiled_newton import STRESS2, raise_for_status
 from reissner.solvers.continuation import continuation_solve
 from reissner.solvers.driver import REACT, ChunkRunner, CompiledScheme
-from reissner.solvers.newton import NewtonFailure, NewtonInfo, NewtonOptions, newton_solve
+from reissner.solvers.newton import (
+    ENERGY_ROUND,
+    ROUND,
+    NewtonFailure,
+    NewtonInfo,
+    NewtonOptions,
+    newton_solve,
+)
 
 __all__ = ["Parameter", "check_parameter", "State", "StepInfo", "Integrator", "TwoPointScheme"]
 
@@ -280,6 +287,9 @@ class TwoPointScheme(Integrator):
     Subclasses provide the internal force, its element tangent and the load of the step."""
 
     kinematic_beta: float = 0.0
+    #: Whether the step has an energy identity whose error is R·Δq (Newton then also tests it,
+    #: :class:`~reissner.solvers.newton.NewtonOptions`).
+    energy_identity: bool = False
 
     def init(self, assembly: Assembly, state: State) -> State:
         """The state with the compensation ``extra["q_lo"]`` [n_dofs] (zeros if not given)."""
@@ -338,6 +348,18 @@ class TwoPointScheme(Integrator):
                 fext_norm,
                 float(np.abs(f_load[free]).max()),
             )
+            # the round-off of R from the sums made: Δv from the positions q, q_n (this step's unknown is
+            # q_{n+1}), the element and spring terms (the strains from the positions), the loads
+            dv_terms = ((np.abs(q) + np.abs(qn)) / dt + np.abs(vn)) / (0.5 + b)
+            inert = ((assembly.mass_abs @ dv_terms) / dt)[free]
+            absum = inert + (self.absolute_internal(assembly, out, q) + np.abs(f_load))[free]
+            dq = np.abs((q - qn)[free])
+            fun.round_off = (
+                ROUND * float(absum.max(initial=0.0)),
+                abs(float(R @ (q - qn)[free])) if self.energy_identity else 0.0,
+                # the velocities come from the positions: the energy carries their ε|q|/Δt too
+                ENERGY_ROUND * scale * float(dq.sum()) + ROUND * float(inert @ dq),
+            )
             A = None
             if need_matrix:
                 A = assembly.system.assemble(Ke)
@@ -364,9 +386,10 @@ class TwoPointScheme(Integrator):
         """Constant-velocity predictor q_n + Δt v_n on the free dofs."""
         return state.q[free] + dt * state.v[free]
 
-    def floor(self, assembly: Assembly, dt: float) -> float:
-        """Round-off level of the step's residual (N)."""
-        return assembly.force_floor + assembly.inertia_floor(1.0 / ((0.5 + self.kinematic_beta) * dt * dt))
+    def absolute_internal(self, assembly: Assembly, out, q: np.ndarray) -> np.ndarray:
+        """The sums of the absolute values of the terms of the step's internal force f [n_dofs] (element
+        output ``out`` of :meth:`internal` at q_{n+1} = q, :meth:`Assembly.absolute_force`)."""
+        return assembly.absolute_force(out, q)
 
     def step(self, assembly, state, dt, newton):
         free = assembly.free
@@ -376,9 +399,7 @@ class TwoPointScheme(Integrator):
                 return fast
             fun = self.residual(assembly, state, dt)
             x0 = self.predictor(state, dt, free)
-            x, info = newton_solve(
-                fun, x0, assembly.system, newton, assembly.length_scale, self.floor(assembly, dt)
-            )
+            x, info = newton_solve(fun, x0, assembly.system, newton, assembly.length_scale)
         except NewtonFailure:
             if not newton.continuation:
                 raise
@@ -390,7 +411,6 @@ class TwoPointScheme(Integrator):
                 assembly.system,
                 newton,
                 assembly.length_scale,
-                lambda h: self.floor(assembly, h),
             )
             fun = self.residual(assembly, state, dt)
             fun(x, False)

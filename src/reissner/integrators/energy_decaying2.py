@@ -6,21 +6,33 @@ import numpy as np
 from numba import njit
 
 from reissner.assembly.assembler import Assembly
-from reissner.assembly.compiled import add_follower, compiled_reason, mass_times, round_off_floor
+from reissner.assembly.compiled import (
+    ENERGY_ROUND,
+    ROUND,
+    add_follower,
+    compiled_reason,
+    force_terms,
+    mass_times,
+    rounded_sizes,
+)
 from reissner.elements.energy_decaying2_numba import ed2_dissipation, ed2_element_kernel
 from reissner.elements.spring import ed2_spring_force, spring_dissipation
 from reissner.elements.spring_numba import add_springs_ed2, ed2_spring_dissipation
 from reissner.integrators.base import Integrator, Parameter, State, StepInfo, check_parameter
 from reissner.solvers.compiled_newton import (
+    ABS_F,
+    ABS_F2,
     AUX,
     AUX2,
     AUX3,
     AUX4,
+    AUX5,
     DSTRAIN,
     DV,
     DV2,
     FINT,
     FINT2,
+    FN,
     FOL,
     FOL2,
     FULL,
@@ -90,8 +102,8 @@ def _follower_ed2(m, w, s, need):  # pragma: no cover
 @njit(cache=True, error_model="numpy", inline="always")
 def predict_ed2(m, w, s, c):  # pragma: no cover
     """Constant-velocity predictor q_a = q_n + h_s v_n, q_b = q_n + Δt v_n (constrained dofs at their
-    values at t_n + Δt/2 and t_n + Δt); the load scale c[6]; the floor for the largest stage coefficient."""
-    dt, beta = c[0], s.par[1]
+    values at t_n + Δt/2 and t_n + Δt); the load scale c[6]."""
+    dt = c[0]
     hs = 0.5 * dt
     qn, vn = s.state[QN], s.state[VN]
     qa, qb = w.v[Q], w.v[Q2]
@@ -110,7 +122,6 @@ def predict_ed2(m, w, s, c):  # pragma: no cover
         w.x[row_b[g]] = qb[g]
         sc = max(sc, abs(s.loads[0, g]), abs(s.loads[1, g]))
     c[6] = sc
-    c[4] = round_off_floor(m, qn, max(1.5, 0.5 + beta) / ((0.25 + 2.0 * beta) * hs * hs))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -120,7 +131,10 @@ def evaluate_ed2(m, w, s, c, need):  # pragma: no cover
     :func:`~reissner.elements.energy_decaying2_numba.ed2_element_kernel`; tangent its 12×12 block plus the
     stage mass coefficients times the consistent element mass and, on each free dof's (a, b) pair, the
     point mass; the springs' stage forces and tangent
-    (:func:`~reissner.elements.spring_numba.add_springs_ed2`)."""
+    (:func:`~reissner.elements.spring_numba.add_springs_ed2`); the floor (the stages' sums of the absolute
+    values of their terms: the forces' in rows ABS_F, ABS_F2, the inertia's from the positions the stage
+    velocities are formed from, and the mass rows) and the energy test
+    R_a·(q_a − q_n) + R_b·(q_b − q_a) (the step's energy error) into c."""
     dt, alpha, beta = c[0], s.par[0], s.par[1]
     hs = 0.5 * dt
     st = s.state
@@ -131,6 +145,8 @@ def evaluate_ed2(m, w, s, c, need):  # pragma: no cover
     rows = s.rows
     row_a, row_b = rows[0], rows[1]
     pmass, edofs, emass, free, props, mblk = m.pmass, m.edofs, m.emass, m.free, m.props, m.mblk
+    mabs = m.mabs
+    afa, afb = v[ABS_F], v[ABS_F2]
     x, rhs = w.x, w.rhs  # fields read once (solvers.kernel_args)
     for i in range(free.shape[0]):
         g = free[i]
@@ -148,6 +164,8 @@ def evaluate_ed2(m, w, s, c, need):  # pragma: no cover
         inb[g] = pmass[g] * db[g]
         fa_[g] = 0.0
         fb_[g] = 0.0
+        afa[g] = 0.0
+        afb[g] = 0.0
     caa, cab, cba, cbb = _stage_mass(beta, hs)
     ab = w.ab
     kl = w.kl[0]
@@ -177,10 +195,15 @@ def evaluate_ed2(m, w, s, c, need):  # pragma: no cover
             xa[0, k] = qa[g]
             xb[0, k] = qb[g]
         ed2_element_kernel(props, e, xn, xa, xb, z, alpha, need, fa, fb, K, sig_a, sig_b, dS, z)
+        ut, ur = rounded_sizes(xa, 1.0)  # the unknowns are the positions q_a, q_b
+        ut2, ur2 = rounded_sizes(xb, 1.0)
+        st_, sr = force_terms(props, e, xa, xb, ut + ut2, ur + ur2)
         for k in range(6):
             g = d[k]
             fa_[g] += fa[0, k]
             fb_[g] += fb[0, k]
+            afa[g] += sr if k == 2 or k == 5 else st_
+            afb[g] += sr if k == 2 or k == 5 else st_
         for k in range(3):  # M Δv by the mass's 2 × 2 blocks (the other 24 entries are zero)
             g0, g1 = d[k], d[k + 3]
             ina[g0] += mblk[e, k, 0] * da[g0] + mblk[e, k, 1] * da[g1]
@@ -208,7 +231,17 @@ def evaluate_ed2(m, w, s, c, need):  # pragma: no cover
                             row = x12[6 * jr + k]
                             if row >= 0:
                                 ab[col, kv + row - col] += K[0, 6 * jr + k, 6 * jc + j] + cm * emass[e, k, j]
-    add_springs_ed2(m, ab, rows, kv, qn, qa, qb, alpha, fa_, fb_, need)
+    if m.sdofs.shape[0] > 0:  # the springs' stage forces into scratch rows, for their absolute values
+        sa, sb = v[AUX5], v[FN]
+        for g in range(qn.shape[0]):
+            sa[g] = 0.0
+            sb[g] = 0.0
+        add_springs_ed2(m, ab, rows, kv, qn, qa, qb, alpha, sa, sb, need)
+        for g in range(qn.shape[0]):
+            fa_[g] += sa[g]
+            fb_[g] += sb[g]
+            afa[g] += abs(sa[g])
+            afb[g] += abs(sb[g])
     _follower_ed2(m, w, s, need)
     la, lb = v[FOL], v[FOL2]
     for g in range(qn.shape[0]):
@@ -218,6 +251,10 @@ def evaluate_ed2(m, w, s, c, need):  # pragma: no cover
         full_b[g] = inb[g] + fb_[g] - lb[g]
     res = 0.0
     sc = c[6]
+    amax = 0.0
+    en = 0.0
+    ea = 0.0
+    ei = 0.0
     for i in range(free.shape[0]):
         g = free[i]
         ra, rb = full_a[g], full_b[g]
@@ -227,6 +264,19 @@ def evaluate_ed2(m, w, s, c, need):  # pragma: no cover
         if ra != ra or rb != rb:
             res = np.nan
         sc = max(sc, abs(ina[g]), abs(inb[g]), abs(fa_[g]), abs(fb_[g]), abs(la[g]), abs(lb[g]))
+        vt = ((abs(qa[g]) + abs(qb[g]) + abs(qn[g])) / hs + abs(vn[g])) * (1.0 + 4.0 * beta) / det
+        ia_, ib_ = mabs[g] * (vt + abs(vn[g])) / hs, mabs[g] * 2.0 * vt / hs
+        sum_a = ia_ + afa[g] + abs(la[g])
+        sum_b = ib_ + afb[g] + abs(lb[g])
+        amax = max(amax, sum_a, sum_b)
+        dqa, dqb = qa[g] - qn[g], qb[g] - qa[g]
+        en += ra * dqa + rb * dqb
+        ea += abs(dqa) + abs(dqb)
+        ei += ia_ * abs(dqa) + ib_ * abs(dqb)
+    c[4] = ROUND * amax
+    c[8] = abs(en)
+    # the unknowns are positions: the velocities, and with them the energy, carry ε|q|/h_s (ei)
+    c[9] = ENERGY_ROUND * sc * ea + ROUND * ei
     return res, sc
 
 
@@ -504,12 +554,20 @@ class EnergyDecaying2(Integrator):
             ina = assembly.mass @ (va - vn) / hs
             inb = assembly.mass @ (vb - va) / hs
             Fa, Fb = assembly.scatter(fa), assembly.scatter(fb)
+            # the sums of the absolute values of the terms: velocities from the positions (the unknowns)
+            vterms = (np.abs(qa) + np.abs(qb) + np.abs(qn)) / hs + np.abs(vn)
+            pos = assembly.position_terms(qa) + assembly.position_terms(qb)  # the strains' terms
+            inert = 2.0 * (assembly.mass_abs @ vterms) / hs  # the inertia's terms, both stages
+            aa = inert + assembly.scatter(np.abs(fa)) + pos
+            abb = inert + assembly.scatter(np.abs(fb)) + pos
             spring_K, d_springs = [], 0.0
             for sp in spring_groups:
                 d = sp.dofs
                 fsa, fsb, Ks, du = ed2_spring_force(sp, qn[d], qa[d], qb[d], alpha, need_matrix)
                 Fa += np.bincount(d.ravel(), weights=fsa.ravel(), minlength=assembly.n_dofs)
                 Fb += np.bincount(d.ravel(), weights=fsb.ravel(), minlength=assembly.n_dofs)
+                aa += np.bincount(d.ravel(), weights=np.abs(fsa).ravel(), minlength=assembly.n_dofs)
+                abb += np.bincount(d.ravel(), weights=np.abs(fsb).ravel(), minlength=assembly.n_dofs)
                 spring_K.append(Ks)
                 d_springs += spring_dissipation(sp, du, 1.0)
             g1, g2, dP = f1, f2, None
@@ -532,6 +590,14 @@ class EnergyDecaying2(Integrator):
                 fext_norm,
                 float(np.abs(g1[free]).max()),
                 float(np.abs(g2[free]).max()),
+            )
+            sa, sb = (aa + np.abs(g1))[free], (abb + np.abs(g2))[free]
+            dqa, dqb = (qa - qn)[free], (qb - qa)[free]
+            fun.round_off = (
+                ROUND * max(float(sa.max(initial=0.0)), float(sb.max(initial=0.0))),
+                abs(float(full_a[free] @ dqa + full_b[free] @ dqb)),
+                ENERGY_ROUND * scale * float(np.abs(dqa).sum() + np.abs(dqb).sum())
+                + ROUND * float(inert[free] @ (np.abs(dqa) + np.abs(dqb))),
             )
             if not need_matrix:
                 return R, None, scale
@@ -572,10 +638,8 @@ class EnergyDecaying2(Integrator):
         X0 = np.empty(2 * free.size)
         X0[0::2] = qn[free] + hs * vn[free]
         X0[1::2] = qn[free] + dt * vn[free]
-        coeff = float(np.abs(self._stage_coefficients(hs)).max())
-        floor = assembly.force_floor + assembly.inertia_floor(coeff)
         n_fact = system.n_factorizations
-        X, info = newton_solve(fun, X0, system, newton, assembly.length_scale, floor)
+        X, info = newton_solve(fun, X0, system, newton, assembly.length_scale)
         # the run's factorization counter lives on the assembly's system: count the 2n solves there
         assembly.system.n_factorizations += system.n_factorizations - n_fact
         qa, qb, va, vb, dS, sig_a, sig_b, full_a, full_b = fun.last

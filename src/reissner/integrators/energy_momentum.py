@@ -12,10 +12,11 @@ from reissner.assembly.compiled import (
     add_element_matrix,
     add_follower,
     begin_matrix,
+    force_terms,
     gather_free,
     mass_times,
     residual_norms,
-    round_off_floor,
+    rounded_sizes,
 )
 from reissner.elements.energy_momentum import cayley_angle
 from reissner.elements.energy_momentum_numba import em_element_kernel
@@ -23,9 +24,27 @@ from reissner.elements.spring import em_spring_force
 from reissner.elements.spring_numba import add_springs_em
 from reissner.integrators.base import Integrator, State, StepInfo
 from reissner.integrators.midpoint import EnergyConserving
-from reissner.solvers.compiled_newton import FINT, FOL, FULL, INERTIA, INERTIA2, STRESS, STRESS2, Q
+from reissner.solvers.compiled_newton import (
+    ABS_F,
+    DV2,
+    FINT,
+    FOL,
+    FULL,
+    INERTIA,
+    INERTIA2,
+    STRESS,
+    STRESS2,
+    Q,
+)
 from reissner.solvers.driver import A1, HINGE_ENTRIES, Q1, QN, REACT, V1, VN, drive, hinge_pass
-from reissner.solvers.newton import NewtonFailure, NewtonInfo, NewtonOptions, newton_solve
+from reissner.solvers.newton import (
+    ENERGY_ROUND,
+    ROUND,
+    NewtonFailure,
+    NewtonInfo,
+    NewtonOptions,
+    newton_solve,
+)
 
 __all__ = ["EnergyMomentum"]
 
@@ -47,7 +66,7 @@ _GUARD = 0.2
 @njit(cache=True, error_model="numpy", inline="always")
 def predict_em(m, w, s, c):  # pragma: no cover
     """Predictor x = Δt v_n on the free dofs; the constrained dofs' unknowns of (value at t_n + Δt − q_n)
-    (Cayley parameters on rotations); M v_n; the floor."""
+    (Cayley parameters on rotations); M v_n."""
     dt = c[0]
     qn, vn = s.state[QN], s.state[VN]
     x = w.v[Q]
@@ -59,24 +78,27 @@ def predict_em(m, w, s, c):  # pragma: no cover
         g = m.free[i]
         w.x[m.band_of[g]] = dt * vn[g]
     mass_times(m, vn, w.v[INERTIA2])
-    c[4] = round_off_floor(m, qn, 2.0 / (dt * dt))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def evaluate_em(m, w, s, c, need):  # pragma: no cover
     """R and, if need, the tangent (2/Δt²) M + ∂f_alg/∂x; (NaN, 0) for an iterate with an element's
-    |cos((Δθ₂ − Δθ₁)/2)| < _GUARD (from the Cayley parameters: (1 + w₁w₂/4)/√((1 + w₁²/4)(1 + w₂²/4)))."""
+    |cos((Δθ₂ − Δθ₁)/2)| < _GUARD (from the Cayley parameters: (1 + w₁w₂/4)/√((1 + w₁²/4)(1 + w₂²/4)));
+    the floor and the energy test R·x (the step's energy error: the work is f_ext·x) into c."""
     dt = c[0]
     c2 = 2.0 / (dt * dt)
     qn = s.state[QN]
     x, fint, inertia, mvn, full = w.v[Q], w.v[FINT], w.v[INERTIA], w.v[INERTIA2], w.v[FULL]
+    vn = s.state[VN]
     load = s.loads[0]
     gather_free(m, w.x, x)
     nd = x.shape[0]
-    pmass = m.pmass  # fields read once (solvers.kernel_args)
+    pmass, mabs = m.pmass, m.mabs  # fields read once (solvers.kernel_args)
+    fabs = w.v[ABS_F]
     for g in range(nd):
         fint[g] = 0.0
         inertia[g] = pmass[g] * x[g]
+        fabs[g] = 0.0
     if need:
         begin_matrix(m, w.ab, c2)
     edofs, emass, props, eband, kv = m.edofs, m.emass, m.props, m.eband, 2 * m.band[0]
@@ -92,16 +114,26 @@ def evaluate_em(m, w, s, c, need):  # pragma: no cover
         w1, w2 = xe[0, 2], xe[0, 5]
         if abs(1.0 + 0.25 * w1 * w2) < _GUARD * np.sqrt((1.0 + 0.25 * w1 * w1) * (1.0 + 0.25 * w2 * w2)):
             return np.nan, 0.0  # an iterate near the invariants' singularity: Newton has left the basin
+        ut, ur = rounded_sizes(xe, 1.0)  # the unknowns (Δr, w); q_n is stored, its differences exact
+        st, sr = force_terms(props, e, qe, xe, ut, ur)
         for a in range(6):
             g = edofs[e, a]
             fint[g] += fe[0, a]
+            fabs[g] += sr if a == 2 or a == 5 else st
             t = 0.0
             for b in range(6):
                 t += emass[e, a, b] * xe[0, b]
             inertia[g] += t
         if need:
             add_element_matrix(eband, emass, kv, ab, e, Ke, 1.0, c2)
-    add_springs_em(m, ab, qn, x, fint, need)
+    if m.sdofs.shape[0] > 0:  # the springs' force into a scratch row, for its absolute values
+        fs = w.v[DV2]
+        for g in range(nd):
+            fs[g] = 0.0
+        add_springs_em(m, ab, qn, x, fs, need)
+        for g in range(nd):
+            fint[g] += fs[g]
+            fabs[g] += abs(fs[g])
     applied = w.v[FOL]
     for g in range(nd):
         applied[g] = load[g]
@@ -111,7 +143,9 @@ def evaluate_em(m, w, s, c, need):  # pragma: no cover
     for g in range(nd):
         inertia[g] = c2 * inertia[g] - cv * mvn[g]
         full[g] = inertia[g] + fint[g] - applied[g]
-    return residual_norms(m, full, w.rhs, inertia, 1.0, fint, 1.0, load, 1.0, applied, 1.0)
+        fabs[g] += mabs[g] * (c2 * abs(x[g]) + cv * abs(vn[g])) + abs(applied[g])
+    on = need or not need
+    return residual_norms(m, full, w.rhs, inertia, 1.0, fint, 1.0, load, 1.0, applied, 1.0, fabs, x, on, c)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -225,6 +259,7 @@ class EnergyMomentum(Integrator):
         follower = getattr(assembly, "has_follower_loads", False)
         c2 = 2.0 / (dt * dt)
         mvn = assembly.mass @ vn
+        mvn_2 = (2.0 / dt) * (assembly.mass_abs @ np.abs(vn))
         x_template = np.zeros(assembly.n_dofs)
         rot_mask = self.rotation_mask(assembly)
         springs = [(sp, rot_mask[sp.dofs]) for sp in assembly.spring_groups]
@@ -242,10 +277,14 @@ class EnergyMomentum(Integrator):
                 # an iterate near the invariants' singularity: Newton has left the basin of the solution
                 return np.full(free.size, np.nan), None, 0.0
             f = assembly.scatter(out.force)
+            fabs = assembly.absolute_force(out, qn + np.where(rot_mask, cayley_angle(x_full), x_full))
             tangents = [out.tangent]
             for sp, rot in springs:
                 o = em_spring_force(sp, qn[sp.dofs], x_full[sp.dofs], rot, need_matrix)
                 f += np.bincount(sp.dofs.ravel(), weights=o.force.ravel(), minlength=assembly.n_dofs)
+                fabs += np.bincount(
+                    sp.dofs.ravel(), weights=np.abs(o.force).ravel(), minlength=assembly.n_dofs
+                )
                 tangents.append(o.tangent)
             inertia = c2 * (assembly.mass @ x_full) - (2.0 / dt) * mvn
             f_load = fext
@@ -261,6 +300,14 @@ class EnergyMomentum(Integrator):
                 float(np.abs(f[free]).max()),
                 fext_norm,
                 float(np.abs(f_load[free]).max()),
+            )
+            # the round-off of R from the sums made (the strains from the positions q_n and x); the
+            # step's energy error is R·x (its work is f_ext·x)
+            absum = (c2 * (assembly.mass_abs @ np.abs(x_full)) + mvn_2 + fabs + np.abs(f_load))[free]
+            fun.round_off = (
+                ROUND * float(absum.max(initial=0.0)),
+                abs(float(R @ x)),
+                ENERGY_ROUND * scale * float(np.abs(x).sum()),
             )
             A = None
             if need_matrix:
@@ -312,16 +359,15 @@ class EnergyMomentum(Integrator):
         if fast is not None:
             return fast
         fun = self.residual(assembly, state, dt)
-        floor = assembly.force_floor + assembly.inertia_floor(2.0 / (dt * dt))
         if failed is None:
             try:
                 xf, info = newton_solve(
-                    fun, dt * state.v[free], assembly.system, newton, assembly.length_scale, floor
+                    fun, dt * state.v[free], assembly.system, newton, assembly.length_scale
                 )
             except NewtonFailure as exc:
                 failed = exc.info
         if failed is not None:  # Newton from the explicit predictor failed (compiled or not)
-            xf, info = self._restart_from_ec(assembly, state, dt, newton, fun, floor, failed)
+            xf, info = self._restart_from_ec(assembly, state, dt, newton, fun, failed)
         x = fun.x_template.copy()
         x[free] = xf
         out, full, f_load = fun.last
@@ -347,7 +393,7 @@ class EnergyMomentum(Integrator):
         r[con] = full[con]
         return r
 
-    def _restart_from_ec(self, assembly, state, dt, newton, fun, floor, failed: NewtonInfo):
+    def _restart_from_ec(self, assembly, state, dt, newton, fun, failed: NewtonInfo):
         """Second attempt from a better predictor: the EC step's solution, mapped to (Δr, 2 tan(Δθ/2)).
 
         Needed for violent states at large Δt (stiff modes far from resolved: 5 % position noise on B1 data
@@ -358,7 +404,7 @@ class EnergyMomentum(Integrator):
         log.debug("energy-momentum: Newton failed from the explicit predictor at t = %g; EC restart", state.t)
         ec_state, ec_info = EnergyConserving().step(assembly, state, dt, newton)
         x0 = self.unknowns(assembly, (ec_state.q - state.q)[free], free)
-        xf, info = newton_solve(fun, x0, assembly.system, newton, assembly.length_scale, floor)
+        xf, info = newton_solve(fun, x0, assembly.system, newton, assembly.length_scale)
         info.iterations += failed.iterations + ec_info.newton.iterations
         info.residuals = failed.residuals + ec_info.newton.residuals + info.residuals
         return xf, info

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 from reissner.assembly.compiled import (
@@ -12,11 +13,12 @@ from reissner.assembly.compiled import (
     gather_free,
     internal_force_u,
     residual_norms,
-    round_off_floor,
     strain_dissipation_u,
 )
 from reissner.integrators.base import Parameter, TwoPointScheme, check_parameter
 from reissner.solvers.compiled_newton import (
+    ABS_F,
+    ABS_F2,
     AUX,
     AUX2,
     AUX3,
@@ -64,8 +66,8 @@ U, DQ = AUX2, AUX3  # rows of w.v: u_n, Δq
 @njit(cache=True, error_model="numpy", inline="always")
 def predict_two_point(m, w, s, c):  # pragma: no cover
     """Constant-velocity predictor Δq = Δt v_n (constrained dofs: Δq to their end values); U = u_n; AUX the
-    balance load (the load at t_{n+½}, or the mean of the loads at t_n and t_{n+1}); the floor."""
-    dt, beta = c[0], s.par[1]
+    balance load (the load at t_{n+½}, or the mean of the loads at t_n and t_{n+1})."""
+    dt = c[0]
     qn, vn, qlo = s.state[QN], s.state[VN], s.state[QLO]
     u, dq, load = w.v[U], w.v[DQ], w.v[AUX]
     q0, constrained, free, band_of, x = m.q0, m.constrained, m.free, m.band_of, w.x
@@ -85,17 +87,17 @@ def predict_two_point(m, w, s, c):  # pragma: no cover
     else:
         for g in range(qn.shape[0]):
             load[g] = 0.5 * (loads[0, g] + loads[1, g])
-    c[4] = round_off_floor(m, qn, 1.0 / ((0.5 + beta) * dt * dt))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _inertia_begin(m, w, s, c, need):  # pragma: no cover
     """DQ from the unknowns, Q = q_n + Δq (rounded: the follower loads' configuration), DV = Δv, FINT = 0,
-    INERTIA = point masses · Δv, the band zeroed (if need); returns (1/Δt, mass coefficient
-    1/((½ + β)Δt²))."""
+    INERTIA = point masses · Δv, ABS_F = 0, the band zeroed (if need); returns
+    (1/Δt, mass coefficient 1/((½ + β)Δt²))."""
     dt, beta = c[0], s.par[1]
     qn, vn = s.state[QN], s.state[VN]
     q, dq, dv, fint, inertia = w.v[Q], w.v[DQ], w.v[DV], w.v[FINT], w.v[INERTIA]
+    fabs = w.v[ABS_F]
     gather_free(m, w.x, dq)
     inv_dt = 1.0 / dt
     cb = 1.0 / (0.5 + beta)
@@ -105,6 +107,7 @@ def _inertia_begin(m, w, s, c, need):  # pragma: no cover
         dv[g] = (dq[g] * inv_dt - vn[g]) * cb
         fint[g] = 0.0
         inertia[g] = pmass[g] * dv[g]
+        fabs[g] = 0.0
     mc = 1.0 / ((0.5 + beta) * dt * dt)
     if need:
         begin_matrix(m, w.ab, mc)
@@ -112,10 +115,12 @@ def _inertia_begin(m, w, s, c, need):  # pragma: no cover
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _close(m, w, s, inv_dt, f, need):  # pragma: no cover
+def _close(m, w, s, c, inv_dt, f, fa, energy, need):  # pragma: no cover
     """f_ext = AUX + the follower loads (one load time: F(q_m) at t_{n+½}; two: ½ F(q_n) at t_n and
     ½ F(q_{n+1}) at t_{n+1}) into FOL, their tangent into the band (if need); R = M Δv/Δt + f − f_ext into
-    FULL and w.rhs; (‖R‖∞, F)."""
+    FULL and w.rhs, the sums of its terms' absolute values into ABS_F (fa [nd] those of f; the inertia's
+    from the terms of Δv, |Δq|/Δt and |v_n|, and the mass rows), the floor and (if energy: EC, ED) the
+    energy test R·Δq into c; (‖R‖∞, F)."""
     full, inertia, load, applied = w.v[FULL], w.v[INERTIA], w.v[AUX], w.v[FOL]
     qn, q = s.state[QN], w.v[Q]
     for g in range(full.shape[0]):
@@ -126,9 +131,15 @@ def _close(m, w, s, inv_dt, f, need):  # pragma: no cover
     else:
         add_follower(m, w.ab, kv, bo, bo, qn, q, 0.0, False, 0.5, 0.0, s.fol[0], applied, need)
         add_follower(m, w.ab, kv, bo, bo, qn, q, 1.0, False, 0.5, 0.5, s.fol[1], applied, need)
+    absum, dq, vn = w.v[ABS_F], w.v[DQ], s.state[VN]
+    cm = inv_dt / (0.5 + s.par[1])
+    mabs = m.mabs  # read once (solvers.kernel_args)
     for g in range(full.shape[0]):
         full[g] = inertia[g] * inv_dt + f[g] - applied[g]
-    return residual_norms(m, full, w.rhs, inertia, inv_dt, f, 1.0, load, 1.0, applied, 1.0)
+        absum[g] = mabs[g] * (abs(dq[g]) * inv_dt + abs(vn[g])) * cm + fa[g] + abs(applied[g])
+    return residual_norms(
+        m, full, w.rhs, inertia, inv_dt, f, 1.0, load, 1.0, applied, 1.0, absum, dq, energy, c
+    )
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -138,12 +149,13 @@ def evaluate_algorithmic(m, w, s, c, need):  # pragma: no cover
     u, dq, fint = w.v[U], w.v[DQ], w.v[FINT]
     inv_dt, mc = _inertia_begin(m, w, s, c, need)
     on = need or not need  # a runtime True: a literal would compile add_beams_u once more
+    fabs = w.v[ABS_F]
     add_beams_u(
-        m, w, u, dq, 0.0, 1.0, alpha, 0.0, 1.0, mc, w.v[DV], fint, w.v[INERTIA], w.el[STRESS],
+        m, w, u, dq, 0.0, 1.0, alpha, 0.0, 1.0, mc, w.v[DV], fint, w.v[INERTIA], fabs, w.el[STRESS],
         w.el[DSTRAIN], need, on,
     )  # fmt: skip
-    add_springs_u(m, w.ab, s.state[QN], s.state[QLO], dq, 0.5 + alpha, 0.5 + alpha, fint, need)
-    return _close(m, w, s, inv_dt, fint, need)
+    add_springs_u(m, w.ab, s.state[QN], s.state[QLO], dq, 0.5 + alpha, 0.5 + alpha, fint, fabs, need)
+    return _close(m, w, s, c, inv_dt, fint, fabs, on, need)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -152,19 +164,20 @@ def evaluate_midpoint(m, w, s, c, need):  # pragma: no cover
     u, dq, fint = w.v[U], w.v[DQ], w.v[FINT]
     inv_dt, mc = _inertia_begin(m, w, s, c, need)
     on = need or not need
+    fabs = w.v[ABS_F]
     add_beams_u(
-        m, w, u, dq, 0.5, 0.0, 0.0, 1.0, 0.5, mc, w.v[DV], fint, w.v[INERTIA], w.el[STRESS], w.el[DSTRAIN],
-        need, on,
+        m, w, u, dq, 0.5, 0.0, 0.0, 1.0, 0.5, mc, w.v[DV], fint, w.v[INERTIA], fabs, w.el[STRESS],
+        w.el[DSTRAIN], need, on,
     )  # fmt: skip
-    add_springs_u(m, w.ab, s.state[QN], s.state[QLO], dq, 0.5, 0.5, fint, need)
-    return _close(m, w, s, inv_dt, fint, need)
+    add_springs_u(m, w.ab, s.state[QN], s.state[QLO], dq, 0.5, 0.5, fint, fabs, need)
+    return _close(m, w, s, c, inv_dt, fint, fabs, not on, need)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def predict_trapezoidal(m, w, s, c):  # pragma: no cover
-    """:func:`predict_two_point` and f_int(q_n) into FN."""
+    """:func:`predict_two_point` and f_int(q_n) into FN (its terms' absolute sums into ABS_F2)."""
     predict_two_point(m, w, s, c)
-    internal_force_u(m, w, s.state[QN], s.state[QLO], w.v[U], w.v[FN], w.el[STRESS_N])
+    internal_force_u(m, w, s.state[QN], s.state[QLO], w.v[U], w.v[FN], w.v[ABS_F2], w.el[STRESS_N])
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -173,14 +186,16 @@ def evaluate_trapezoidal(m, w, s, c, need):  # pragma: no cover
     u, dq, fint, fn, fm = w.v[U], w.v[DQ], w.v[FINT], w.v[FN], w.v[FINT2]
     inv_dt, mc = _inertia_begin(m, w, s, c, need)
     on = need or not need
+    fabs, fabs_n = w.v[ABS_F], w.v[ABS_F2]
     add_beams_u(
-        m, w, u, dq, 1.0, 0.0, 0.0, 1.0, 0.5, mc, w.v[DV], fint, w.v[INERTIA], w.el[STRESS], w.el[DSTRAIN],
-        need, on,
+        m, w, u, dq, 1.0, 0.0, 0.0, 1.0, 0.5, mc, w.v[DV], fint, w.v[INERTIA], fabs, w.el[STRESS],
+        w.el[DSTRAIN], need, on,
     )  # fmt: skip
-    add_springs_u(m, w.ab, s.state[QN], s.state[QLO], dq, 1.0, 0.5, fint, need)
+    add_springs_u(m, w.ab, s.state[QN], s.state[QLO], dq, 1.0, 0.5, fint, fabs, need)
     for g in range(u.shape[0]):
         fm[g] = 0.5 * (fn[g] + fint[g])
-    return _close(m, w, s, inv_dt, fm, need)
+        fabs[g] = 0.5 * (fabs_n[g] + fabs[g])
+    return _close(m, w, s, c, inv_dt, fm, fabs, not on, need)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -353,6 +368,8 @@ class EnergyDecaying(TwoPointScheme):
         a, b = self.alpha, self.beta
         return max(abs(1 - 2 * a) / (1 + 2 * a), abs(1 - 2 * b) / (1 + 2 * b))
 
+    energy_identity = True
+
     def internal(self, assembly, qn, q, tangent):
         f, out = assembly.algorithmic(qn, q, self.alpha, tangent)
         return f, out.tangent, out
@@ -430,6 +447,9 @@ class Trapezoidal(TwoPointScheme):
             self._cache_key = qn
         f, out = assembly.internal(q, tangent)
         return 0.5 * (self._fn + f), (None if out.tangent is None else 0.5 * out.tangent), out
+
+    def absolute_internal(self, assembly, out, q):
+        return 0.5 * (np.abs(self._fn) + assembly.absolute_force(out, q))
 
     def load(self, assembly, t, dt):  # the end points' loads from inside the step (TimeFunction.limit)
         return 0.5 * (assembly.external_force(t, +1) + assembly.external_force(t + dt, -1))

@@ -50,10 +50,11 @@ from reissner.assembly.compiled import (
     internal_force_u,
     mass_times,
     residual_norms,
-    round_off_floor,
 )
 from reissner.integrators.base import Integrator, Parameter, State, StepInfo, check_parameter
 from reissner.solvers.compiled_newton import (
+    ABS_F,
+    ABS_F2,
     AUX,
     AUX2,
     AUX3,
@@ -89,7 +90,7 @@ from reissner.solvers.driver import (
     hinge_pass,
     two_sum,
 )
-from reissner.solvers.newton import NewtonFailure, NewtonInfo, NewtonOptions, newton_solve
+from reissner.solvers.newton import ROUND, NewtonFailure, NewtonInfo, NewtonOptions, newton_solve
 
 __all__ = ["NewmarkFamily", "Newmark", "HHT", "GeneralizedAlpha"]
 
@@ -109,7 +110,8 @@ U, DQ = AUX4, AUX5
 
 @njit(cache=True, error_model="numpy", inline="always")
 def predict_newmark(m, w, s, c):  # pragma: no cover
-    """Constant-acceleration predictor, the step-n terms and the floor."""
+    """Constant-acceleration predictor and the step-n terms (ABS_F2 the absolute sums of f_int(q_n)'s
+    terms)."""
     dt = c[0]
     b, am, af = s.par[0], s.par[2], s.par[3]
     qn, vn, an, qlo = s.state[QN], s.state[VN], s.state[AN], s.state[QLO]
@@ -130,14 +132,13 @@ def predict_newmark(m, w, s, c):  # pragma: no cover
     for i in range(m.free.shape[0]):
         g = m.free[i]
         w.x[m.band_of[g]] = dq[g]
-    internal_force_u(m, w, qn, qlo, u, fn, w.el[STRESS_N])
+    internal_force_u(m, w, qn, qlo, u, fn, w.v[ABS_F2], w.el[STRESS_N])
     mass_times(m, an, man)
     sc = 0.0
     for i in range(m.free.shape[0]):
         g = m.free[i]
         sc = max(sc, abs(am * man[g]), abs(af * fn[g]), abs(fext[g]))
     c[6] = sc
-    c[4] = round_off_floor(m, qn, (1.0 - am) / (b * dt * dt))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -150,23 +151,26 @@ def evaluate_newmark(m, w, s, c, need):  # pragma: no cover
     q, dq, base, a, fint, inertia = w.v[Q], w.v[DQ], w.v[AUX], w.v[DV], w.v[FINT], w.v[INERTIA]
     full, fext, fn, man = w.v[FULL], w.v[FULL2], w.v[FN], w.v[INERTIA2]
     qn = s.state[QN]
+    fabs, fabs_n, an = w.v[ABS_F], w.v[ABS_F2], s.state[AN]
     gather_free(m, w.x, dq)
     ca = 1.0 / (b * dt * dt)
-    pmass = m.pmass  # read once (solvers.kernel_args)
+    pmass, mabs = m.pmass, m.mabs  # read once (solvers.kernel_args)
     for g in range(q.shape[0]):
         q[g] = qn[g] + dq[g]
         a[g] = (dq[g] - base[g]) * ca
         fint[g] = 0.0
         inertia[g] = pmass[g] * a[g]
+        fabs[g] = 0.0
     mc = (1.0 - am) * ca
     if need:
         begin_matrix(m, w.ab, mc)
     kf = 1.0 - af
     on = need or not need  # a runtime True: a literal would compile add_beams_u once more
     add_beams_u(
-        m, w, w.v[U], dq, 1.0, 0.0, 0.0, 1.0, kf, mc, a, fint, inertia, w.el[STRESS], w.el[DSTRAIN], need, on
-    )
-    add_springs_u(m, w.ab, qn, s.state[QLO], dq, 1.0, kf, fint, need)
+        m, w, w.v[U], dq, 1.0, 0.0, 0.0, 1.0, kf, mc, a, fint, inertia, fabs, w.el[STRESS],
+        w.el[DSTRAIN], need, on,
+    )  # fmt: skip
+    add_springs_u(m, w.ab, qn, s.state[QLO], dq, 1.0, kf, fint, fabs, need)
     fol1, applied = w.v[AUX3], w.v[FOL]
     for g in range(q.shape[0]):
         fol1[g] = 0.0
@@ -175,7 +179,13 @@ def evaluate_newmark(m, w, s, c, need):  # pragma: no cover
     for g in range(q.shape[0]):
         applied[g] = fext[g] + kf * fol1[g]
         full[g] = (1.0 - am) * inertia[g] + am * man[g] + kf * fint[g] + af * fn[g] - applied[g]
-    res, sc = residual_norms(m, full, w.rhs, inertia, 1.0 - am, fint, kf, applied, 1.0, fint, kf)
+        # the inertia's terms: a from Δq and the base (the mass rows), M a_n from a_n
+        mi = mabs[g] * (abs(1.0 - am) * ca * (abs(dq[g]) + abs(base[g])) + abs(am * an[g]))
+        fabs[g] = mi + abs(kf) * fabs[g] + abs(af) * fabs_n[g] + abs(applied[g])
+    no = not on
+    res, sc = residual_norms(
+        m, full, w.rhs, inertia, 1.0 - am, fint, kf, applied, 1.0, fint, kf, fabs, dq, no, c
+    )
     return res, max(sc, c[6])
 
 
@@ -338,7 +348,8 @@ class NewmarkFamily(Integrator):
         [n_dofs], element output at q_{n+1}, full residual [n_dofs], f_int(q_{n+1}), the follower loads
         F(t_{n+1}, q_{n+1}) [n_dofs]) of the latest evaluation; ``fun.fext`` the step-n and dead part of the
         balance load (the follower loads at q_{n+1} are added per evaluation), ``fun.q_template``
-        q_{n+1} with the constrained dofs set, ``fun.floor`` the residual's round-off level (N)."""
+        q_{n+1} with the constrained dofs set; ``fun.round_off`` the round-off of R
+        (:func:`~reissner.solvers.newton.round_off`)."""
         self._require_acceleration(state)
         qn, vn, an = state.q, state.v, state.extra["a"]
         free = assembly.free
@@ -375,6 +386,14 @@ class NewmarkFamily(Integrator):
                 f_load = fext + (1.0 - af) * F1
             full = inertia_a + inertia_n + (1.0 - af) * f + af * fn - f_load
             fun.last = (a, out, full, f, F1)
+            # the round-off of R from the sums made: a from the positions q and base (the unknown is q_{n+1})
+            absum = (
+                abs(1.0 - am) * ca * (assembly.mass_abs @ (np.abs(q) + np.abs(base)))
+                + abs_n
+                + abs(1.0 - af) * assembly.absolute_force(out, q)
+                + np.abs(f_load)
+            )[free]
+            fun.round_off = (ROUND * float(absum.max(initial=0.0)), 0.0, 0.0)
             scale = max(
                 float(np.abs(inertia_a[free]).max()),
                 float(np.abs((1.0 - af) * f[free]).max()),
@@ -390,6 +409,7 @@ class NewmarkFamily(Integrator):
             return full[free], A, scale
 
         no_follower = np.zeros(assembly.n_dofs)
+        abs_n = np.abs(inertia_n) + abs(af) * assembly.absolute_force(out_n, qn)
 
         fun.fext = fext
         # f_int(q_n), f_ext(t_n) (follower loads at q_n included), the dead f_ext(t_{n+1}): the end-point
@@ -397,8 +417,6 @@ class NewmarkFamily(Integrator):
         fun.ends = (fn, f0, f1)
         fun.q_template = q_template
         fun.out_n = out_n
-        # a_{n+1} comes from q_{n+1} − base: the round-off of q enters R amplified by (1 − α_m)/(βΔt²)
-        fun.floor = assembly.force_floor + assembly.inertia_floor(mass_coeff)
         return fun
 
     def step(
@@ -416,9 +434,7 @@ class NewmarkFamily(Integrator):
             return (qn + h * vn + 0.5 * h * h * an)[free]
 
         try:
-            x, info = newton_solve(
-                fun, predictor(dt), assembly.system, newton, assembly.length_scale, fun.floor
-            )
+            x, info = newton_solve(fun, predictor(dt), assembly.system, newton, assembly.length_scale)
         except NewtonFailure:
             if not newton.continuation:
                 raise
@@ -430,7 +446,6 @@ class NewmarkFamily(Integrator):
                 assembly.system,
                 newton,
                 assembly.length_scale,
-                lambda h: self.residual(assembly, state, h).floor,
             )
         return self.finish(assembly, state, dt, fun, x, info)
 

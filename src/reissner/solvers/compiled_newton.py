@@ -3,15 +3,21 @@
 A scheme supplies ``evaluate(m, w, s, c, need_matrix) -> (‖R‖∞, force scale F)``: it reads the unknowns
 from ``w.x`` [nx] (band order), writes the residual R into ``w.rhs`` [nx] (band order) and, if
 ``need_matrix``, the tangent ∂R/∂x into the band storage ``w.ab`` [nx, 3b+1] (LAPACK's layout,
-:mod:`reissner.solvers.banded`). :func:`newton` runs the convergence test of
-:func:`~reissner.solvers.newton.newton_solve` (same rules, same counters: ``‖R‖∞ ≤ max(rtol·F, floor)``, or a
-correction ``‖δx‖∞ ≤ xtol·ℓ`` at a residual within 10³ of that target; the evaluation after a correction
-predicted to converge skips the matrix and is repeated with it if the guess fails) and the pivoted
-banded LU. Everything runs inside the caller's compiled code; the scheme's entry kernel passes its own
-``evaluate`` (numba specialises :func:`newton` for it; the entry kernel is what numba caches).
+:mod:`reissner.solvers.banded`); it also writes the residual's round-off floor ``c[4]`` (N: ε-multiple of
+the largest sum of the absolute values of the terms assembled into one entry,
+:func:`~reissner.assembly.compiled.residual_norms`) and, for a scheme with an energy identity, the step's
+energy error ``c[8] = |R·Δx|`` (J) and its tolerance ``c[9]`` (``c[8] = 0`` for the others).
+:func:`newton` runs the convergence test of :func:`~reissner.solvers.newton.newton_solve` (same rules, same
+counters: ``‖R‖∞ ≤ max(rtol·F, floor)`` with the floor only after a correction, and ``c[8] ≤ c[9]``; or
+a correction ``‖δx‖∞ ≤ xtol·ℓ`` at a residual within 10³ of that target; the evaluation after a correction
+predicted to converge skips the matrix and is repeated with it if the guess fails; a correction asked for
+by the energy test alone reuses the last factorization) and the pivoted banded LU. Everything runs inside
+the caller's compiled code; the scheme's entry kernel passes its own ``evaluate`` (numba specialises
+:func:`newton` for it; the entry kernel is what numba caches).
 
 ``c`` is the step's control vector (:data:`CONTROL`): Δt (s), rtol, xtol, ℓ (m), floor (N), the iteration
-limit, and two entries a scheme's kernels may use between predict and evaluate.
+limit, two entries a scheme's kernels may use between predict and evaluate, the energy error and its
+tolerance (J).
 """
 
 from __future__ import annotations
@@ -30,16 +36,30 @@ __all__ = ["Work", "make_work", "newton", "raise_for_status", "CONTROL"]
 OK_RESIDUAL, OK_INCREMENT, NOT_FINITE_RESIDUAL, NOT_FINITE_CORRECTION, NOT_CONVERGED, SINGULAR = range(6)
 
 #: Entries of the control vector c.
-CONTROL = ("dt", "rtol", "xtol", "length_scale", "floor", "max_iterations", "scheme_0", "scheme_1")
+CONTROL = (
+    "dt",
+    "rtol",
+    "xtol",
+    "length_scale",
+    "floor",
+    "max_iterations",
+    "scheme_0",
+    "scheme_1",
+    "energy",
+    "energy_tol",
+)
 
 
 #: Rows of ``Work.v`` (vectors over the dofs) and of ``Work.el`` (element arrays), named for their usual
 #: contents; a scheme documents what it keeps where. Why packed: every array of a struct argument costs
 #: compile time in every kernel that takes the struct (≈ 10 ms per array and function, measured).
-#: FOL, FOL2 the load applied in the latest evaluation (dead loads plus the follower loads there).
+#: FOL, FOL2 the load applied in the latest evaluation (dead loads plus the follower loads there);
+#: ABS_F (ABS_F2 of a second force or stage) the sums of the absolute values of the force terms assembled
+#: into each entry (the residual's round-off, assembly.compiled.residual_norms).
 Q, Q2, DV, DV2, FINT, FINT2, INERTIA, INERTIA2, FULL, FULL2, FN, AUX, AUX2, AUX3, AUX4, AUX5 = range(16)
 FOL, FOL2 = 16, 17
-N_VECTORS = 18
+ABS_F, ABS_F2 = 18, 19
+N_VECTORS = 20
 STRESS, STRESS2, STRESS_N, DSTRAIN, DSTRAIN2 = range(5)
 N_ELEMENT_ARRAYS = 5
 
@@ -48,7 +68,7 @@ class Work(NamedTuple):
     """Work arrays of one run, reused by every step (nx unknowns, nd dofs, ne elements, b half bandwidth).
 
     x, rhs [nx] the unknowns and the residual (band order); ab [nx, 3b+1] the Newton matrix; ipiv [nx];
-    hist [max_iterations + 2] residual norms; kl [1] the half bandwidth of x's system; v [18, nd] vectors
+    hist [max_iterations + 2] residual norms; kl [1] the half bandwidth of x's system; v [20, nd] vectors
     (rows :data:`Q` …); el [5, ne, 3] element arrays (rows :data:`STRESS` …); r6 [8, 1, 6], r7 [2, 1, 7],
     r3 [2, 1, 3] element rows; Ke [2, 6, 6], Kb [1, 12, 12] element matrices (scratch)."""
 
@@ -102,11 +122,20 @@ def predicted_converged(hist, nh, target):  # pragma: no cover
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def converged(res, target, floor, it, energy, energy_tol):  # pragma: no cover
+    """The convergence test of a residual norm ``res`` (N) at iteration ``it``: ``res ≤ max(target,
+    floor)`` with the round-off ``floor`` counted only after a correction (the linear solve resolves a
+    load below it), and, for a scheme with an energy identity, the step's energy error ``energy`` (J)
+    within ``energy_tol`` (a scheme without one passes 0, 0)."""
+    return res <= max(target, floor if it > 0 else 0.0) and energy <= energy_tol
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def newton(evaluate, m, w, s, c):  # pragma: no cover
     """Solve the step's R(x) = 0 from the start ``w.x``; on return w.x holds the solution and the buffers
     the scheme's evaluate wrote hold its last evaluation (at the solution). Returns (status, linear solves,
     number of residual norms in w.hist, force scale F of the last evaluation)."""
-    rtol, xtol, ls, floor = c[1], c[2], c[3], c[4]
+    rtol, xtol, ls = c[1], c[2], c[3]
     max_it = int(c[5])
     kl = w.kl[0]
     x, rhs = w.x, w.rhs  # read once (kernel_args)
@@ -125,12 +154,25 @@ def newton(evaluate, m, w, s, c):  # pragma: no cover
     last = not full
     while True:
         res, scale = evaluate(m, w, s, c, need)
+        floor = c[4]  # the round-off of this evaluation's sums
         if last:
             w.hist[nh] = res
             nh += 1
             status = OK_INCREMENT
             break
-        if not need and not redo and res > max(rtol * scale, floor) and it < max_it and np.isfinite(res):
+        done = converged(res, rtol * scale, floor, it, c[8], c[9])
+        # the residual meets its test and only the energy test asks for more, where the matrix was skipped:
+        # one more correction with the factorization of the previous iterate (a chord step, which the
+        # quadratic rate makes as good as Newton's here) instead of a new matrix
+        chord = (
+            not need
+            and not redo
+            and not done
+            and it > 0
+            and it < max_it
+            and converged(res, rtol * scale, floor, it, 0.0, 0.0)
+        )
+        if not need and not redo and not done and not chord and it < max_it and np.isfinite(res):
             need = full  # predicted converged, but not: the same evaluation again, with the matrix
             redo = full
             continue
@@ -140,16 +182,21 @@ def newton(evaluate, m, w, s, c):  # pragma: no cover
         if not np.isfinite(res):
             status = NOT_FINITE_RESIDUAL
             break
-        # the floor stops Newton only after a correction: a load below it still moves the structure
-        if res <= max(rtol * scale, floor if it > 0 else 0.0):
+        if done:
             status = OK_RESIDUAL
             break
         if it == max_it:
             break
-        need = not predicted_converged(w.hist, nh, max(rtol * scale, floor))
+        # skip the matrix where the next residual is expected far below its target; with an energy test
+        # (c[9] > 0) already where it is expected to meet rtol: a chord step follows if the energy asks
+        target = max(rtol * scale, floor)
+        if chord:
+            need = not full  # the chord's residual is expected at round-off: no matrix next either
+        else:
+            need = not predicted_converged(w.hist, nh, 1e2 * target if c[9] > 0.0 else target)
         for i in range(nx):
             rhs[i] = -rhs[i]
-        if gbtrf(w.ab, kl, kl, w.ipiv) > 0:
+        if not chord and gbtrf(w.ab, kl, kl, w.ipiv) > 0:
             status = SINGULAR
             break
         gbtrs(w.ab, kl, kl, w.ipiv, w.rhs)

@@ -32,14 +32,13 @@ def continuation_solve(
     system: LinearSystem,
     options: NewtonOptions,
     length_scale: float,
-    floor: Callable[[float], float],
     min_fraction: float = 1e-6,
 ) -> tuple[np.ndarray, NewtonInfo]:
     """Solve ``make_residual(dt)`` by continuation in h ∈ (0, dt]. ``x_start`` is the solution at h = 0
-    (q_n on the free dofs), ``predictor(h)`` the scheme's own predictor for the first solve,
-    ``floor(h)`` the residual's round-off level. Returns (x, NewtonInfo of the last solve with
-    ``iterations`` summed over all solves). Raises :class:`NewtonFailure` when the increment falls below
-    ``min_fraction · dt``."""
+    (q_n on the free dofs), ``predictor(h)`` the scheme's own predictor for the first solve (the residual
+    functions carry their round-off, :func:`~reissner.solvers.newton.round_off`). Returns (x, NewtonInfo
+    of the last solve with ``iterations`` summed over all solves). Raises :class:`NewtonFailure` when the
+    increment falls below ``min_fraction · dt``."""
     hs, xs = [0.0], [np.array(x_start, dtype=float)]
     h, dh, total, solves = 0.0, dt / 8.0, 0, 0
     info = NewtonInfo()
@@ -51,7 +50,7 @@ def continuation_solve(
         else:
             x0 = predictor(hn)
         try:
-            x, info = newton_solve(fun, x0, system, options, length_scale, floor(hn))
+            x, info = newton_solve(fun, x0, system, options, length_scale)
         except NewtonFailure as exc:
             total += exc.info.iterations
             dh *= 0.5

@@ -4,10 +4,10 @@ A scheme's compiled form is three kernels over a :class:`~reissner.assembly.comp
 Newton work arrays w (:class:`~reissner.solvers.compiled_newton.Work`), the step data s (:class:`StepData`)
 and the control vector c (:data:`~reissner.solvers.compiled_newton.CONTROL`):
 
-- ``predict(m, w, s, c)``: the Newton start ``w.x`` and the round-off floor ``c[4]`` of the step from
-  (q_n, v_n, a_n); anything per step the residual needs (for example f_int(q_n));
-- ``evaluate(m, w, s, c, need_matrix) -> (‖R‖∞, F)``: the residual and tangent (see
-  :mod:`reissner.solvers.compiled_newton`);
+- ``predict(m, w, s, c)``: the Newton start ``w.x`` of the step from (q_n, v_n, a_n); anything per step
+  the residual needs (for example f_int(q_n));
+- ``evaluate(m, w, s, c, need_matrix) -> (‖R‖∞, F)``: the residual and tangent, the residual's round-off
+  floor c[4] and the energy test's c[8], c[9] (see :mod:`reissner.solvers.compiled_newton`);
 - ``finish(m, w, s, c)``: the new state (rows Q1, V1, A1 of s.state), the reactions (row REACT), s.acc =
   (work f·Δq of the scheme's loads with gravity, reaction work, D_α, D_β) (J) and the step's algorithmic
   resultants ``w.el[STRESS2]`` [n_rows, 3] (the compiled model's element rows) from the converged
@@ -312,8 +312,8 @@ class ChunkRunner:
             acc=z(4),
             rows=np.ascontiguousarray(m.band_of[None] if scheme.rows is None else scheme.rows, np.int64),
         )
-        self.c = np.array(
-            [dt, newton.rtol, newton.xtol, assembly.length_scale, 0.0, newton.max_iterations, 0.0, 0.0]
+        self.c = np.array(  # CONTROL; the scheme and energy entries start at zero
+            [dt, newton.rtol, newton.xtol, assembly.length_scale, 0.0, newton.max_iterations] + [0.0] * 4
         )
         self.time_functions = follower_time_functions(assembly)
         self.prescribed = assembly.prescribed.size > 0

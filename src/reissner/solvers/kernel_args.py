@@ -58,8 +58,8 @@ class StepDataRef(structref.StructRefProxy):
 
 # fmt: off
 _MODEL_FIELDS = (
-    "props", "edofs", "emass", "pmass", "sdofs", "sk", "sref", "band_of", "free", "constrained", "band",
-    "table", "grav", "fdofs", "fF0", "ftf", "node_dofs", "pm", "pj", "q0", "is_rot", "floor", "hdofs",
+    "props", "edofs", "emass", "pmass", "mabs", "sdofs", "sk", "sref", "band_of", "free", "constrained",
+    "band", "table", "grav", "fdofs", "fF0", "ftf", "node_dofs", "pm", "pj", "q0", "is_rot", "hdofs",
     "hgauss", "hmass", "row_seg", "eband", "mblk",
 )
 _WORK_FIELDS = ("x", "rhs", "ab", "ipiv", "hist", "kl", "v", "el", "r6", "r7", "r3", "Ke", "Kb")
@@ -73,12 +73,12 @@ structref.define_proxy(StepDataRef, StepDataStruct, list(_STEP_FIELDS))
 
 @njit(cache=True)
 def _model(
-    props, edofs, emass, pmass, sdofs, sk, sref, band_of, free, constrained, band, table, grav, fdofs,
-    fF0, ftf, node_dofs, pm, pj, q0, is_rot, floor, hdofs, hgauss, hmass, row_seg, eband, mblk,
+    props, edofs, emass, pmass, mabs, sdofs, sk, sref, band_of, free, constrained, band, table, grav,
+    fdofs, fF0, ftf, node_dofs, pm, pj, q0, is_rot, hdofs, hgauss, hmass, row_seg, eband, mblk,
 ):  # fmt: skip  # pragma: no cover
     return CompiledModelRef(
-        props, edofs, emass, pmass, sdofs, sk, sref, band_of, free, constrained, band, table, grav,
-        fdofs, fF0, ftf, node_dofs, pm, pj, q0, is_rot, floor, hdofs, hgauss, hmass, row_seg, eband, mblk,
+        props, edofs, emass, pmass, mabs, sdofs, sk, sref, band_of, free, constrained, band, table, grav,
+        fdofs, fF0, ftf, node_dofs, pm, pj, q0, is_rot, hdofs, hgauss, hmass, row_seg, eband, mblk,
     )  # fmt: skip
 
 

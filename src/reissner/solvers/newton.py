@@ -11,7 +11,26 @@ import numpy as np
 from reissner.model._validate import check_int, check_positive
 from reissner.solvers.linear import LinearSystem
 
-__all__ = ["NewtonOptions", "NewtonInfo", "NewtonFailure", "newton_solve"]
+__all__ = [
+    "NewtonOptions",
+    "NewtonInfo",
+    "NewtonFailure",
+    "newton_solve",
+    "round_off",
+    "ROUND",
+    "ENERGY_ROUND",
+]
+
+#: The residual's round-off floor as a multiple of the largest sum A_i of the absolute values of the terms
+#: assembled into an entry (:func:`reissner.assembly.compiled.residual_norms`, whose element terms count the
+#: sizes of the strains' own terms and of the unknowns): an upper bound of the level at which Newton stalls
+#: and far below rtol·F (tests/test_round_off.py, on the flying beam at 1 000 elements).
+ROUND = np.finfo(float).eps
+#: The energy test's tolerance: the step's energy error |R·Δx| at most ENERGY_ROUND · F · ‖Δx‖₁ (the
+#: round-off of the work of the step's largest force F over its increments). On the flying beam (10
+#: elements, Δt = 0.1, EC) |R·Δx| where Newton stalls is 0.002–0.03 of it; 32 rather than 8 saves P1
+#: (1 000 elements) 0.27 iterations per step and keeps the drift tests under 1e-13 (docs/robustness.md).
+ENERGY_ROUND = 32.0 * np.finfo(float).eps
 
 log = logging.getLogger(__name__)
 
@@ -19,8 +38,11 @@ log = logging.getLogger(__name__)
 @dataclass(frozen=True)
 class NewtonOptions:
     """Convergence test: ``‖R‖∞ ≤ max(rtol · F, R_floor)`` where F is the force scale of the step (the
-    largest of the inertial, internal and external force norms that make up R) and R_floor the residual's
-    round-off level for the model (``Assembly.force_floor``); or a correction ``‖δx‖∞ ≤ xtol · ℓ`` (ℓ the
+    largest of the inertial, internal and external force norms that make up R) and R_floor the round-off of
+    the evaluation, ``ε · max_i A_i`` (A_i the sum of the absolute values of the terms assembled into entry
+    i, formed with R), counted only after a correction; a scheme with an energy identity also needs its
+    step's energy error ``|R·Δx|`` within ``32ε · F · ‖Δx‖₁`` (the round-off of the work of the step's largest
+    force over its increments); or a correction ``‖δx‖∞ ≤ xtol · ℓ`` (ℓ the
     model's length scale) at a residual already within 1e3 times that target. ``continuation``: when
     Newton fails on a time step, solve the same step by continuation in the step length
     (:mod:`reissner.solvers.continuation`) before giving up."""
@@ -63,31 +85,42 @@ class NewtonFailure(RuntimeError):
 ResidualFn = Callable[[np.ndarray, bool], tuple[np.ndarray, np.ndarray | None, float]]
 
 
+def round_off(fun) -> tuple[float, float, float]:
+    """(R_floor (N), energy error ``|R·Δx|`` (J), its tolerance (J)) of the latest evaluation of a residual
+    function ``fun``, from its attribute ``round_off`` (set at each evaluation; zeros without it)."""
+    return getattr(fun, "round_off", (0.0, 0.0, 0.0))
+
+
+def _converged(res: float, target: float, it: int, fun) -> bool:
+    """:func:`reissner.solvers.compiled_newton.converged` for the latest evaluation of ``fun``."""
+    floor, energy, energy_tol = round_off(fun)
+    # the floor only after a correction: the linear solve resolves a load below it
+    return res <= max(target, floor if it > 0 else 0.0) and energy <= energy_tol
+
+
 def newton_solve(
     fun: ResidualFn,
     x0: np.ndarray,
     system: LinearSystem,
     options: NewtonOptions,
     length_scale: float = 1.0,
-    floor: float = 0.0,
 ) -> tuple[np.ndarray, NewtonInfo]:
-    """Solve R(x) = 0. ``fun(x, need_matrix) -> (R [n], matrix storage or None, force scale F)``.
-    ``floor`` (N) is the residual's round-off level: a residual below it counts as converged."""
+    """Solve R(x) = 0. ``fun(x, need_matrix) -> (R [n], matrix storage or None, force scale F)``; a
+    ``fun.round_off`` set at each evaluation gives the round-off of R and the energy test
+    (:func:`round_off`, :class:`NewtonOptions`)."""
     x = np.array(x0, dtype=float)
     info = NewtonInfo()
     need = True
     for it in range(options.max_iterations + 1):
         R, A, scale = fun(x, need)
         res = float(np.abs(R).max()) if R.size else 0.0
-        if not need and res > max(options.rtol * scale, floor) and it < options.max_iterations:
+        if not need and not _converged(res, options.rtol * scale, it, fun) and it < options.max_iterations:
             R, A, scale = fun(x, True)  # predicted converged, but not: the same evaluation, with the matrix
         info.residuals.append(res)
         info.scale = scale
         if not np.isfinite(res):
             raise NewtonFailure(f"residual is not finite (NaN or Inf) at iteration {it}", info)
-        # the floor (round-off of R) stops Newton only after a correction: the linear solve resolves a
-        # load below it, which the residual test alone would take for round-off
-        if res <= max(options.rtol * scale, floor if it > 0 else 0.0):
+        if _converged(res, options.rtol * scale, it, fun):
             info.converged_by = "residual"
             return x, info
         if it == options.max_iterations:
@@ -102,7 +135,9 @@ def newton_solve(
                 f"Newton correction is not finite at iteration {it} (singular tangent?)", info
             )
         x += dx
-        need = not _predicted_converged(info.residuals, max(options.rtol * scale, floor))
+        floor = round_off(fun)[0]
+        target = floor if res <= options.rtol * scale else max(options.rtol * scale, floor)
+        need = not _predicted_converged(info.residuals, target)
         if np.abs(dx).max() <= options.xtol * length_scale and res <= max(
             1e3 * options.rtol * scale, 1e3 * floor
         ):
