@@ -71,15 +71,16 @@ def assert_steps_agree(s_fast, i_fast, s_ref, i_ref, names=("work", "work_reacti
 
 def paired_steps(integrator, fast, ref, state, dt: float, n_steps: int, newton=None):
     """Step ``integrator`` on two assemblies of one model (e.g. the compiled and the numpy path) from the
-    same ``state``; each step asserts the same Newton iteration count and stopping rule and yields
-    (state_fast, info_fast, state_ref, info_ref)."""
+    same ``state``; each step asserts Newton iteration counts within one and yields (state_fast,
+    info_fast, state_ref, info_ref). Not the same count: the compiled unknown is the increment Δq
+    (resolved to ε|Δq|), the numpy path's the positions q_{n+1} (resolved to ε|q|), so that their
+    round-off floors and energy tests, and with them the last iteration, may differ."""
     newton = reissner.NewtonOptions() if newton is None else newton
     s_fast = s_ref = state
     for _ in range(n_steps):
         s_fast, i_fast = integrator.step(fast, s_fast, dt, newton)
         s_ref, i_ref = integrator.step(ref, s_ref, dt, newton)
-        assert i_fast.newton.iterations == i_ref.newton.iterations
-        assert i_fast.newton.converged_by == i_ref.newton.converged_by
+        assert abs(i_fast.newton.iterations - i_ref.newton.iterations) <= 1
         yield s_fast, i_fast, s_ref, i_ref
 
 

@@ -118,7 +118,9 @@ def test_hinge_force_newmark_is_end_point():
 def test_hinge_force_compiled_equals_vectorised(name):
     """The compiled path (the scheme's kernels on the split model) and the vectorised path (its numpy
     residual on the split assembly, numpy elements) give the same hinge forces, as they give the same
-    reactions: to 1e-11 of the lower link's weight."""
+    reactions: to 1e-11 of the lower link's weight, plus the residuals where the two Newtons stopped (the
+    numpy path's unknowns are positions, its round-off floor higher: it may stop one iteration earlier;
+    the forces then differ by about that residual, twice it for the Newmark family's accelerations)."""
     m, lo = two_link()
     fast, ref = Assembly(m), reference_assembly(m)
     weight = abs(_lower(fast, lo)[2][1])
@@ -126,7 +128,8 @@ def test_hinge_force_compiled_equals_vectorised(name):
     for st, _, info in _steps(fast, name, n=5):
         _, info_ref = integ.step(ref, st, 1e-2, TIGHT)
         assert info_ref.hinge_forces is not None
-        assert np.abs(info.hinge_forces - info_ref.hinge_forces).max() <= 1e-11 * weight
+        stop = info.newton.residuals[-1] + info_ref.newton.residuals[-1]
+        assert np.abs(info.hinge_forces - info_ref.hinge_forces).max() <= 1e-11 * weight + 2.0 * stop
 
 
 def test_hinge_force_in_results_and_file(tmp_path):

@@ -17,7 +17,7 @@ from reissner.integrators.midpoint import DQ, U, finish_two_point, predict_two_p
 from reissner.model.library import flying_beam
 from reissner.solvers import LinearSystem
 from reissner.solvers.banded import SPECIALISED, _gbtrf, _gbtrs, band_index, gbtrf, gbtrs
-from reissner.solvers.compiled_newton import AUX, DV, FINT, FULL, INERTIA
+from reissner.solvers.compiled_newton import ABS_F, AUX, DV, FINT, FULL, INERTIA
 from reissner.solvers.driver import QLO, QN, VN, drive
 
 from conftest import assert_steps_agree, paired_steps, pinned_model
@@ -202,21 +202,29 @@ def _evaluate_theta(m, w, s, c, need):
     qn, vn = s.state[QN], s.state[VN]
     u, dq, dv, fint = w.v[U], w.v[DQ], w.v[DV], w.v[FINT]
     inertia, full, load = w.v[INERTIA], w.v[FULL], w.v[AUX]
+    fabs = w.v[ABS_F]  # the sums of the absolute values of R's terms: its round-off floor
     gather_free(m, w.x, dq)
     for g in range(qn.shape[0]):
         dv[g] = (dq[g] / dt - vn[g]) / theta
         fint[g] = 0.0
         inertia[g] = m.pmass[g] * dv[g]
+        fabs[g] = 0.0
     mc = 1.0 / (theta * dt * dt)
     if need:
         begin_matrix(m, w.ab, mc)
     on = need or not need
     # f_int at q_n + θΔq: the displacements u_n + θΔq, tangent θ K
-    add_beams_u(m, w, u, dq, theta, 0.0, 0.0, 1.0, theta, mc, dv, fint, inertia, w.el[0], w.el[3], need, on)
-    add_springs_u(m, w.ab, qn, s.state[QLO], dq, theta, theta, fint, need)
+    add_beams_u(
+        m, w, u, dq, theta, 0.0, 0.0, 1.0, theta, mc, dv, fint, inertia, fabs, w.el[0], w.el[3], need, on
+    )  # fmt: skip
+    add_springs_u(m, w.ab, qn, s.state[QLO], dq, theta, theta, fint, fabs, need)
     for g in range(qn.shape[0]):
         full[g] = inertia[g] / dt + fint[g] - load[g]
-    return residual_norms(m, full, w.rhs, inertia, 1.0 / dt, fint, 1.0, load, 1.0, load, 1.0)
+        fabs[g] += m.mabs[g] * (abs(dq[g]) / dt + abs(vn[g])) / (theta * dt) + abs(load[g])
+    # no energy identity: energy test off (a runtime False)
+    return residual_norms(
+        m, full, w.rhs, inertia, 1.0 / dt, fint, 1.0, load, 1.0, load, 1.0, fabs, dq, not on, c
+    )
 
 
 @njit(error_model="numpy")
