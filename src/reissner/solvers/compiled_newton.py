@@ -121,6 +121,18 @@ def predicted_converged(hist, nh, target):  # pragma: no cover
     return r * (r / r_prev) ** 2 <= 1e-2 * target
 
 
+@njit(cache=True, inline="always")
+def chord_converges(r, r_prev, target):  # pragma: no cover
+    """Whether a correction from the residual norm ``r`` with the previous iterate's factorization (a chord
+    step) is expected to bring the residual far below ``target``: the tangent has changed by about r/r₋
+    relative since it was factored (Newton's quadratic rate), so that r₊ ≈ r²/r₋. Measured on P1 at
+    10 000 elements (EC, Δt = 0.01): r = 1.7e3, 2.6, 3.9e-7 N, the chord from the last ends at 1e-11 N
+    against rtol·F = 8e-9 N, without the third element tangent and factorization."""
+    if not (r_prev > 0.0) or r >= r_prev:
+        return False
+    return r * (r / r_prev) <= 1e-2 * target
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def converged(res, target, floor, it, energy, energy_tol):  # pragma: no cover
     """The convergence test of a residual norm ``res`` (N) at iteration ``it``: ``res ≤ max(target,
@@ -161,16 +173,19 @@ def newton(evaluate, m, w, s, c):  # pragma: no cover
             status = OK_INCREMENT
             break
         done = converged(res, rtol * scale, floor, it, c[8], c[9])
-        # the residual meets its test and only the energy test asks for more, where the matrix was skipped:
-        # one more correction with the factorization of the previous iterate (a chord step, which the
-        # quadratic rate makes as good as Newton's here) instead of a new matrix
+        # where the matrix was skipped and the residual meets its test but the energy test asks for more,
+        # or is small enough that the tangent has barely changed (chord_converges): one more correction
+        # with the factorization of the previous iterate (a chord step) instead of a new matrix
         chord = (
             not need
             and not redo
             and not done
             and it > 0
             and it < max_it
-            and converged(res, rtol * scale, floor, it, 0.0, 0.0)
+            and (
+                converged(res, rtol * scale, floor, it, 0.0, 0.0)
+                or chord_converges(res, w.hist[nh - 1], max(rtol * scale, floor))
+            )
         )
         if not need and not redo and not done and not chord and it < max_it and np.isfinite(res):
             need = full  # predicted converged, but not: the same evaluation again, with the matrix
@@ -194,6 +209,10 @@ def newton(evaluate, m, w, s, c):  # pragma: no cover
             need = not full  # the chord's residual is expected at round-off: no matrix next either
         else:
             need = not predicted_converged(w.hist, nh, 1e2 * target if c[9] > 0.0 else target)
+            if need and nh >= 2 and w.hist[nh - 2] > 0.0:
+                # the next residual (Newton's rate) is expected small enough for a chord step from it
+                r, r_prev = w.hist[nh - 1], w.hist[nh - 2]
+                need = not chord_converges(r * (r / r_prev) ** 2, r, target)
         for i in range(nx):
             rhs[i] = -rhs[i]
         if not chord and gbtrf(w.ab, kl, kl, w.ipiv) > 0:
