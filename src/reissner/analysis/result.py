@@ -132,16 +132,66 @@ class Sink(Protocol):
 
 @dataclass
 class Result:
-    """In-memory results: numpy arrays over saved steps (axis 0 is time).
+    """In-memory results of a run: numpy arrays over the saved steps (axis 0 is time).
 
-    time [nt] (s); q, v [nt, n_nodes, 3]; resultants [nt, n_elements, 3] (N, Q, M); reactions
-    [nt, n_nodes, 3]; support_forces [nt, n_supports, 3] and hinge_forces [nt, n_hinges, 2]
-    (:class:`StepRecord`; the supports and hinges named in ``info["supports"]``, ``info["hinges"]``); every
-    name of
-    :data:`SCALAR_VARIABLES` as an attribute-like entry of ``series`` [nt]. ``status`` is "completed" or
-    "failed"; ``message`` says why a run stopped; ``info`` holds the model name, integrator and its
-    parameters, dt and counters. With ``keep = k`` only the last k records stay in memory (long runs that
-    stream to a file: memory stays constant).
+    :func:`~reissner.simulate` returns one; it is also a sink (``open``, ``write``, ``close``) that receives
+    the same :class:`StepRecord` objects as the netCDF writer. Every name of :data:`SCALAR_VARIABLES` is
+    also an attribute: ``result.energy_total`` is ``result.series("energy_total")``, shape (nt,), in the
+    unit of :data:`UNITS`.
+
+    Parameters
+    ----------
+    info : dict, optional
+        The run's description: model name, integrator and its parameters, dt (s), the time grid, the
+        supports and hinges (``info["supports"]``, ``info["hinges"]``) and counters (wall time (s), Newton
+        iterations, cut-backs, steps in the compiled loop). Filled by ``open``.
+    status : str, default "running"
+        "completed", "failed" or "interrupted" once the run has closed the result.
+    message : str, default ""
+        Why a run stopped early.
+    keep : int or None, default None
+        Keep only the last ``keep`` records in memory (long runs that stream to a file: memory stays
+        constant); None keeps all.
+
+    Attributes
+    ----------
+    n_saved : int
+        Number of saved steps nt.
+    step : numpy.ndarray of int, shape (nt,)
+        Step index of each saved step (0 is the initial state).
+    time : numpy.ndarray, shape (nt,)
+        Time of each saved step (s).
+    q : numpy.ndarray, shape (nt, n_nodes, 3)
+        Nodal (x, y, θ) (m, m, rad).
+    v : numpy.ndarray, shape (nt, n_nodes, 3)
+        Nodal velocities (vx, vy, ω) (m/s, m/s, rad/s).
+    resultants : numpy.ndarray, shape (nt, n_elements, 3)
+        Material stress resultants (N, Q, M) (N, N, N m) of each element at its Gauss point.
+    reactions : numpy.ndarray, shape (nt, n_nodes, 3)
+        Constraint forces and moment on each node (N, N, N m); zero at step 0 and on free dofs.
+    support_forces : numpy.ndarray, shape (nt, n_supports, 3)
+        Force (x, y) (N) and moment (N m) of each support on the structure; NaN on a dof it leaves free.
+    hinge_forces : numpy.ndarray, shape (nt, n_hinges, 2)
+        Force (x, y) (N) the pin of each hinge exerts on the side of its second node.
+    energy_scale : float
+        The largest energy that flows over the saved steps (J), the scale of relative energy measures.
+
+    See Also
+    --------
+    reissner.io.result_to_dataset : The same as an ``xarray.Dataset``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import reissner
+    >>> from reissner.model.library import flying_beam
+    >>> result = reissner.simulate(flying_beam(n_elements=4), "energy-conserving", dt=0.1, t_end=0.5)
+    >>> result.status, result.n_saved, result.q.shape, result.resultants.shape
+    ('completed', 6, (6, 5, 3), (6, 4, 3))
+    >>> result.time
+    array([0. , 0.1, 0.2, 0.3, 0.4, 0.5])
+    >>> bool(np.abs(result.energy_balance_residual).max() < 1e-9 * result.energy_scale)
+    True
     """
 
     info: dict = field(default_factory=dict)
@@ -189,20 +239,24 @@ class Result:
 
     @property
     def reactions(self) -> np.ndarray:
-        """Constraint forces [nt, n_nodes, 3] (N, N, N m); zero at step 0 and on free dofs."""
+        """Constraint forces (nt, n_nodes, 3) (N, N, N m); zero at step 0 and on free dofs."""
         return np.array([np.zeros_like(r.q) if r.reactions is None else r.reactions for r in self._records])
 
     @property
     def support_forces(self) -> np.ndarray:
-        """Force (x, y) (N) and moment (N m) of each support on the structure [nt, n_supports, 3]
-        (:class:`StepRecord`); the supports are ``info["supports"]`` (name, node, dofs)."""
+        """Force (x, y) (N) and moment (N m) of each support on the structure, (nt, n_supports, 3).
+
+        See :class:`StepRecord`; the supports are ``info["supports"]`` (name, node, dofs).
+        """
         return self._stack("support_forces", 3)
 
     @property
     def hinge_forces(self) -> np.ndarray:
-        """Force (x, y) (N) the pin of each hinge exerts on the side of its second node [nt, n_hinges, 2]
-        (:class:`StepRecord`); the hinges are ``info["hinges"]`` (name, nodes). No moment: a hinge
-        transmits none."""
+        """Force (x, y) (N) the pin of each hinge exerts on the side of its second node, (nt, n_hinges, 2).
+
+        See :class:`StepRecord`; the hinges are ``info["hinges"]`` (name, nodes). No moment: a hinge
+        transmits none.
+        """
         return self._stack("hinge_forces", 2)
 
     def _stack(self, name: str, width: int) -> np.ndarray:
@@ -217,7 +271,23 @@ class Result:
         return out
 
     def series(self, name: str) -> np.ndarray:
-        """Per-step scalar series ``name`` (one of :data:`SCALAR_VARIABLES`) [nt]."""
+        """A per-step scalar series.
+
+        Parameters
+        ----------
+        name : str
+            One of :data:`SCALAR_VARIABLES`, e.g. "energy_total"; its unit is in :data:`UNITS`.
+
+        Returns
+        -------
+        numpy.ndarray, shape (nt,)
+            The series over the saved steps.
+
+        Raises
+        ------
+        ValueError
+            If ``name`` is not a scalar series.
+        """
         if name not in SCALAR_VARIABLES:
             raise ValueError(f"unknown series {name!r}; choose from {SCALAR_VARIABLES}")
         return np.array([r.scalars[name] for r in self._records])
@@ -231,8 +301,19 @@ class Result:
         return sorted(set(super().__dir__()) | set(SCALAR_VARIABLES))
 
     def to_dataframe(self):
-        """The per-step scalars (:data:`SCALAR_VARIABLES`) as a ``pandas.DataFrame`` indexed by ``time``
-        (s); units in ``df.attrs["units"]``. Needs pandas (it comes with the ``io`` extra)."""
+        """The per-step scalars as a ``pandas.DataFrame``; needs pandas (the ``io`` extra).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One column per name of :data:`SCALAR_VARIABLES`, indexed by ``time`` (s), nt rows; the units in
+            ``df.attrs["units"]``.
+
+        Raises
+        ------
+        ModuleNotFoundError
+            If pandas is not installed; the message names the extra that installs it.
+        """
         from reissner.io.errors import optional_import
 
         pd = optional_import("pandas", "Result.to_dataframe")
@@ -244,14 +325,33 @@ class Result:
 
     @property
     def energy_scale(self) -> float:
-        """The energy scale of relative measures (J): the largest energy that flows over the saved steps
-        (:func:`energy_scale`)."""
+        """The energy scale of relative measures (J).
+
+        The largest energy that flows over the saved steps (:func:`energy_scale`).
+        """
         names = ENERGY_SCALE_TERMS
         return energy_scale(*(float(np.abs(self.series(k)).max()) if self.n_saved else 0.0 for k in names))
 
     def to_xarray(self, attrs: dict | None = None, model=None):
-        """The results as an ``xarray.Dataset`` (needs the ``io`` extra); ``attrs`` are added as global
-        attributes, ``model`` (the Model) adds the element-to-member map."""
+        """The results as an ``xarray.Dataset``, as :func:`reissner.io.result_to_dataset` makes it.
+
+        Parameters
+        ----------
+        attrs : dict, optional
+            Further global attributes.
+        model : reissner.Model, optional
+            The model, whose members add the element-to-member map.
+
+        Returns
+        -------
+        xarray.Dataset
+            The variables, units and attributes of ``results.nc``.
+
+        Raises
+        ------
+        ModuleNotFoundError
+            If xarray is not installed; the message names the extra that installs it.
+        """
         from reissner.io.dataset import result_to_dataset
 
         return result_to_dataset(self, attrs, model)

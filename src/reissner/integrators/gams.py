@@ -29,12 +29,21 @@ __all__ = ["GamsViscous"]
 
 
 class GamsViscous(EnergyDecaying):
-    """EC plus a viscous stress η C ΔΓ/Δt (and η EI Δκ/Δt) with η = c·Δt — a reconstruction of Gams, Planinc
-    & Saje (2007), not their published formula (module docstring).
+    """EC plus a viscous stress η C ΔΓ/Δt (and η EI Δκ/Δt) with η = c·Δt.
 
-    ``c`` ≥ 0 (dimensionless): viscosity time constant per step; c = 0 is the energy-conserving scheme.
+    A reconstruction of Gams, Planinc & Saje (2007), not their published formula (module docstring).
     Exactly :class:`EnergyDecaying` with α = c, β = 0 (it reuses its force, tangent, mid-point load and
     dissipation ``dissipation_alpha`` (J)); ``rho_inf`` is 1 for every c.
+
+    Parameters
+    ----------
+    c : float, default 0.05
+        Viscosity time constant per step (dimensionless), >= 0; c = 0 is the energy-conserving scheme.
+
+    Raises
+    ------
+    ValueError
+        If ``c`` is not a finite number >= 0.
     """
 
     name = "gams-viscous"
@@ -50,9 +59,36 @@ class GamsViscous(EnergyDecaying):
 
     @classmethod
     def from_rho_inf(cls, rho_inf: float) -> GamsViscous:
-        """Not available: ρ∞ = 1 for every c (the β = 0 root tends to −1 as Ω → ∞)."""
+        """Not available: ρ∞ = 1 for every c (the β = 0 root tends to −1 as Ω → ∞).
+
+        Parameters
+        ----------
+        rho_inf : float
+            The high-frequency spectral radius (dimensionless).
+
+        Returns
+        -------
+        GamsViscous
+            Never: it always raises.
+
+        Raises
+        ------
+        ValueError
+            Always: choose ``c``, or use the energy-decaying scheme.
+        """
         raise ValueError("gams-viscous has rho_inf = 1 for every c; choose c, or use energy-decaying")
 
     def viscosity(self, dt: float) -> float:
-        """The viscosity time constant η = c·Δt (s) of a step of length dt (s)."""
+        """The viscosity time constant η = c·Δt of a step.
+
+        Parameters
+        ----------
+        dt : float
+            The step (s).
+
+        Returns
+        -------
+        float
+            η (s).
+        """
         return self.c * dt
