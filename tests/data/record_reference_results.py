@@ -75,9 +75,36 @@ _SPRINGS = (
     "the energy-momentum and energy-decaying-2 schemes take springs (their own spring forces, "
     "docs/theory.md §3b, §4b): recorded where the run was refused before"
 )
+_CONVERGED = (
+    "Newton's round-off floor is computed from the sums made (it was an estimate ∝ EA/L_min that accepted "
+    "residuals above rtol·F) and the energy-exact schemes also test their step's energy error: the results "
+    "are now those of the same run at rtol 1e-14 (bitwise for all but generalized-alpha, 3e-15 of q), "
+    "the recorded ones were 1e-12 to 2e-9 of q and up to 1e-7 of v off them"
+)
+_STATIC = (
+    "Newton's round-off floor from the sums made: at λ = 0.7 the former floor accepted a residual above "
+    "rtol·F after 4 iterations (q of the output node 6e-6 off); it now converges in 6"
+)
+_ARCLENGTH = (
+    "Newton's round-off floor from the sums made: step 17 converges in 4 iterations instead of 5, so that "
+    "the arc-length rule (arc ∝ desired/actual iterations) takes longer arcs from there: the same "
+    "equilibrium path at other points (limit load 18.79 either way)"
+)
 RERECORDED = {
     **{f"flying_spaghetti/{name}": _PULSE for name in ("trapezoidal", "newmark", "hht", "generalized-alpha")},
     **{f"spring_joint_pendulum/{name}": _SPRINGS for name in ("energy-momentum", "energy-decaying-2")},
+    **{
+        f"swinging_pendulum/{name}": _CONVERGED
+        for name in ("trapezoidal", "newmark", "hht", "generalized-alpha", "file")
+    },
+    **{
+        f"swinging_pendulum_link/{name}": _CONVERGED
+        for name in ("energy-conserving", "energy-decaying", "trapezoidal", "gams-viscous", "energy-momentum")
+    },
+    "swinging_pendulum_link/file": _CONVERGED,
+    "spin_up/energy-conserving": _CONVERGED,
+    "mattiasson/static": _STATIC,
+    "lee_frame/static-arclength": _ARCLENGTH,
 }
 
 #: Per-step scalar series of a dynamic run (names of ``reissner.Result`` attributes; the manifest stores

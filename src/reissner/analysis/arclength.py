@@ -475,7 +475,7 @@ def solve_arclength(
     ...     model, lam_end=None, arc_length=2.0, monitor=(node, "y"), max_displacement=60.0
     ... )
     >>> path.status, path.limit_points()
-    ('completed', array([17]))
+    ('completed', array([16]))
     >>> round(path.limit_load(), 1)
     18.8
     """

@@ -609,8 +609,24 @@ class TwoPointScheme(Integrator):
         return state.q[free] + dt * state.v[free]
 
     def absolute_internal(self, assembly: Assembly, out, q: np.ndarray) -> np.ndarray:
-        """The sums of the absolute values of the terms of the step's internal force f [n_dofs] (element
-        output ``out`` of :meth:`internal` at q_{n+1} = q, :meth:`Assembly.absolute_force`)."""
+        """The sums of the absolute values of the terms of the step's internal force f.
+
+        They scale the round-off floor of the step's residual (:class:`~reissner.NewtonOptions`).
+
+        Parameters
+        ----------
+        assembly : Assembly
+            The model's assembly.
+        out : ElementOutput
+            The element output of :meth:`internal` at q_{n+1} = ``q``.
+        q : numpy.ndarray
+            The configuration q_{n+1} [n_dofs] (m, rad).
+
+        Returns
+        -------
+        numpy.ndarray
+            The sums [n_dofs] (N, N m), :meth:`Assembly.absolute_force`.
+        """
         return assembly.absolute_force(out, q)
 
     def step(self, assembly, state, dt, newton):
