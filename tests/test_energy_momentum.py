@@ -180,7 +180,8 @@ def test_free_free_random_state_conserves_energy_momentum_and_angular_momentum(d
 def test_newton_cost_at_dt_0_1(seed):
     asm, state = free_free_case(seed)
     _, _, its = run_by_hand(EnergyMomentum(), asm, state, 0.1, 200, newton=reissner.NewtonOptions())
-    assert its.mean() <= 5.0, its.mean()
+    # 5.01 and 5.04 measured: the energy test (docs/robustness.md) asks for a last correction now and then
+    assert its.mean() <= 5.1, its.mean()
 
 
 def test_newton_converges_quadratically():

@@ -159,7 +159,10 @@ def test_compiled_records_match_the_vectorised_measures(which):
     np.testing.assert_allclose(fast.q, slow.q, rtol=0, atol=1e-12 * np.abs(slow.q).max())
     for name in reissner.analysis.result.SCALAR_VARIABLES:
         a, b = fast.series(name), slow.series(name)
-        np.testing.assert_allclose(a, b, rtol=0, atol=1e-10 * max(1.0, np.abs(b).max()), err_msg=name)
+        # the numpy path's unknowns are positions: its round-off floor and energy test may end Newton one
+        # iteration earlier or later than the compiled path's on increments
+        tol = 1.0 if name == "newton_iterations" else 1e-10 * max(1.0, np.abs(b).max())
+        np.testing.assert_allclose(a, b, rtol=0, atol=tol, err_msg=name)
     assert fast.resultants.shape == slow.resultants.shape == (11, model.n_elements, 3)
     np.testing.assert_allclose(
         fast.resultants, slow.resultants, rtol=0, atol=1e-9 * np.abs(slow.resultants).max()

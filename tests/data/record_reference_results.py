@@ -90,13 +90,16 @@ _ARCLENGTH = (
     "the arc-length rule (arc ∝ desired/actual iterations) takes longer arcs from there: the same "
     "equilibrium path at other points (limit load 18.79 either way)"
 )
+_NEWMARK_PREDICTOR = (
+    _CONVERGED + "; and the Newmark family's predictor is Δq = Δt v_n (was Δt v_n + ½Δt² a_n, whose a_n "
+    "carries the stiff modes): q moves by 3–5e-11, v by 4–10e-9 of its range, this stiff pendulum's "
+    "round-off (the same runs at rtol 1e-14 moved as much with the predictor)"
+)
 RERECORDED = {
     **{f"flying_spaghetti/{name}": _PULSE for name in ("trapezoidal", "newmark", "hht", "generalized-alpha")},
     **{f"spring_joint_pendulum/{name}": _SPRINGS for name in ("energy-momentum", "energy-decaying-2")},
-    **{
-        f"swinging_pendulum/{name}": _CONVERGED
-        for name in ("trapezoidal", "newmark", "hht", "generalized-alpha", "file")
-    },
+    **{f"swinging_pendulum/{name}": _CONVERGED for name in ("trapezoidal", "file")},
+    **{f"swinging_pendulum/{name}": _NEWMARK_PREDICTOR for name in ("newmark", "hht", "generalized-alpha")},
     **{
         f"swinging_pendulum_link/{name}": _CONVERGED
         for name in ("energy-conserving", "energy-decaying", "trapezoidal", "gams-viscous", "energy-momentum")

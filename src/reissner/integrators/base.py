@@ -619,13 +619,13 @@ class TwoPointScheme(Integrator):
             The model's assembly.
         out : ElementOutput
             The element output of :meth:`internal` at q_{n+1} = ``q``.
-        q : numpy.ndarray
-            The configuration q_{n+1} [n_dofs] (m, rad).
+        q : numpy.ndarray, shape (n_dofs,)
+            The configuration q_{n+1} (m, rad).
 
         Returns
         -------
-        numpy.ndarray
-            The sums [n_dofs] (N, N m), :meth:`Assembly.absolute_force`.
+        numpy.ndarray, shape (n_dofs,)
+            The sums (N, N m), :meth:`Assembly.absolute_force`.
         """
         return assembly.absolute_force(out, q)
 

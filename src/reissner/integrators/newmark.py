@@ -110,8 +110,11 @@ U, DQ = AUX4, AUX5
 
 @njit(cache=True, error_model="numpy", inline="always")
 def predict_newmark(m, w, s, c):  # pragma: no cover
-    """Constant-acceleration predictor and the step-n terms (ABS_F2 the absolute sums of f_int(q_n)'s
-    terms)."""
+    """Constant-velocity predictor Δq = Δt v_n and the step-n terms (ABS_F2 the absolute sums of
+    f_int(q_n)'s terms). Not the constant-acceleration Δt v_n + ½Δt² a_n: a_n carries the unresolved stiff
+    modes at full amplitude (this family's high-frequency accelerations are not damped to zero), so that on
+    P1 at 10 000 elements it started with a residual of 2e7 N against 1.7e3 N and took 3.47 iterations per
+    step against 2.03 (1 000 elements: 2.87 against 2.01)."""
     dt = c[0]
     b, am, af = s.par[0], s.par[2], s.par[3]
     qn, vn, an, qlo = s.state[QN], s.state[VN], s.state[AN], s.state[QLO]
@@ -119,7 +122,7 @@ def predict_newmark(m, w, s, c):  # pragma: no cover
     fol_n = w.v[AUX2]
     for g in range(qn.shape[0]):
         u[g] = (qn[g] - m.q0[g]) + qlo[g]
-        dq[g] = dt * vn[g] + 0.5 * dt * dt * an[g]
+        dq[g] = dt * vn[g]
         base[g] = dt * vn[g] + (0.5 - b) * dt * dt * an[g]
         fol_n[g] = 0.0
     no = qn.shape[0] < 0  # a runtime False (no tangent of the step-n follower loads)
@@ -427,11 +430,11 @@ class NewmarkFamily(Integrator):
         if fast is not None:
             return fast
         fun = self.residual(assembly, state, dt)
-        qn, vn, an = state.q, state.v, state.extra["a"]
+        qn, vn = state.q, state.v
         free = assembly.free
 
-        def predictor(h):  # constant-acceleration predictor
-            return (qn + h * vn + 0.5 * h * h * an)[free]
+        def predictor(h):  # constant velocity, as the compiled predict_newmark (its docstring says why)
+            return (qn + h * vn)[free]
 
         try:
             x, info = newton_solve(fun, predictor(dt), assembly.system, newton, assembly.length_scale)
