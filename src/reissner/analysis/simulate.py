@@ -348,8 +348,8 @@ def simulate(
     step_control : StepControl, optional
         Cut-back of failed steps (default ``StepControl()``; ``StepControl(0)`` for none).
     should_stop : callable, optional
-        ``should_stop()`` is polled after every step (or chunk, ``poll``): when it returns True the run stops there with status
-        "interrupted".
+        ``should_stop()`` is polled after every step (or chunk, ``poll``): when it returns True the run
+        stops there with status "interrupted".
     checkpoint : str or pathlib.Path, optional
         Path of a :class:`~reissner.analysis.checkpoint.Checkpoint` of the last saved step, written every
         ``checkpoint_every`` steps, at the end, on interruption and on failure.
