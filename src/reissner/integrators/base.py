@@ -576,12 +576,13 @@ class TwoPointScheme(Integrator):
             inert = ((assembly.mass_abs @ dv_terms) / dt)[free]
             absum = inert + (self.absolute_internal(assembly, out, q) + np.abs(f_load))[free]
             dq = np.abs((q - qn)[free])
-            fun.round_off = (
-                ROUND * float(absum.max(initial=0.0)),
-                abs(float(R @ (q - qn)[free])) if self.energy_identity else 0.0,
-                # the velocities come from the positions: the energy carries their ε|q|/Δt too
-                ENERGY_ROUND * scale * float(dq.sum()) + ROUND * float(inert @ dq),
-            )
+            with np.errstate(over="ignore", invalid="ignore"):  # a diverged iterate: Newton reports it
+                fun.round_off = (
+                    ROUND * float(absum.max(initial=0.0)),
+                    abs(float(R @ (q - qn)[free])) if self.energy_identity else 0.0,
+                    # the velocities come from the positions: the energy carries their ε|q|/Δt too
+                    ENERGY_ROUND * scale * float(dq.sum()) + ROUND * float(inert @ dq),
+                )
             A = None
             if need_matrix:
                 A = assembly.system.assemble(Ke)
