@@ -154,3 +154,43 @@ def test_the_run_summary_follows_it(tmp_path, capsys):
     text = " ".join(capsys.readouterr().out.split())
     assert "N mm (external work W =" in text and "t mm/s" in text and "t mm²/s" in text
     assert " J " not in text and "kg m" not in text
+
+
+@pytest.mark.parametrize(
+    "system, present, absent",
+    [
+        (
+            None,
+            ("10 kg", "EI = 100 N m²", "ρA = 1 kg/m", "M = -80 N m ×", "dt = 0.1 s"),
+            (" t ", " N mm", "t/mm"),
+        ),
+        ("N-mm-s-tonne", ("10 t", "EI = 100 N mm²", "ρA = 1 t/mm", "M = -80 N mm ×"), ("kg", "N m²")),
+        (
+            "consistent",
+            ("│ 10 (members 10,", "EI = 100,", "dt = 0.1,"),
+            ("kg", " t ", " N m", " N mm", " s,"),
+        ),
+    ],
+)
+def test_check_summary_follows_it(tmp_path, system, present, absent):
+    """``reissner check``'s summary gives the model's masses, section properties, loads and steps in its
+    unit system (none named in consistent units)."""
+    from rich.console import Console
+
+    from reissner.cli.console import model_summary
+    from reissner.io.modelfile import load_model
+
+    console = Console(width=400, record=True)
+    console.print(model_summary(load_model(model_file(tmp_path, system))))
+    text = " ".join(console.export_text().split())
+    for unit in present:
+        assert unit in text, (unit, text)
+    for unit in absent:
+        assert unit not in text, (unit, text)
+
+
+def test_modes_table_names_no_time_unit_in_consistent_units(tmp_path, capsys):
+    for system, head in (("SI", "omega (rad/s)"), ("consistent", "omega (rad/time)")):
+        out = tmp_path / f"modes_{system}"
+        assert main(["modes", str(model_file(tmp_path, system)), "--out", str(out), "--no-plots"]) == 0
+        assert head in capsys.readouterr().out

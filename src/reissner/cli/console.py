@@ -184,11 +184,9 @@ def run_summary(
     steps, wall time, energy change/decay, balance residual, momentum change, Newton iterations; the
     model's quantities in the units of ``unit_system`` (:data:`reissner.io.results_schema.UNIT_SYSTEMS`;
     none named for "consistent"), wall times in s."""
-    from reissner.io.results_schema import quantity_units
 
     def unit(quantity: str) -> str:
-        text = quantity_units(quantity, unit_system)
-        return "" if text is None else " " + text.replace("^2", "²")
+        return unit_label(quantity, unit_system)
 
     s_, J, P, H = unit("time"), unit("energy"), unit("momentum"), unit("angular_momentum")
     info = {**summary.info, **info}
@@ -288,7 +286,7 @@ def _entries(value) -> str:
 
 
 _DOF = {"x": "x", "y": "y", "theta": "θ"}
-_SPRING_UNIT = {"x": "N/m", "y": "N/m", "theta": "N m/rad"}
+_SPRING_QUANTITY = {"x": "stiffness", "y": "stiffness", "theta": "rotational_stiffness"}
 
 
 def _node_ranges(nodes) -> str:
@@ -302,6 +300,15 @@ def _node_ranges(nodes) -> str:
     return ", ".join(f"{a}" if a == b else f"{a}..{b}" for a, b in runs)
 
 
+def unit_label(quantity: str, system: str) -> str:
+    """ " <unit>" of ``quantity`` (:data:`reissner.io.results_schema.QUANTITIES` values) in the unit system
+    ``system`` as the console shows it (m², not m^2), or "" where the system names none ("consistent")."""
+    from reissner.io.results_schema import quantity_units
+
+    text = quantity_units(quantity, system)
+    return "" if text is None else " " + text.replace("^2", "²")
+
+
 #: at most this many rows of initial velocities (one per distinct velocity) in ``reissner check``
 MAX_VELOCITY_ROWS = 20
 
@@ -312,6 +319,11 @@ def model_summary(model_file, estimate=None) -> Table:
     analysis and, given a :class:`reissner.io.modelfile.RunEstimate`, what the run takes."""
     model, a = model_file.model, model_file.analysis
     s = model.summary()
+    system = model_file.spec.unit_system
+
+    def u(quantity: str) -> str:
+        return unit_label(quantity, system)
+
     table = Table(title=f"{show(s['name'])}  ({show(model_file.source)})", show_header=False)
     table.add_column("item", style="bold")
     table.add_column("value")
@@ -319,15 +331,16 @@ def model_summary(model_file, estimate=None) -> Table:
     table.add_row("dofs", f"{s['dofs']} ({s['free_dofs']} free)")
     table.add_row(
         "total mass",
-        f"{_g(s['total_mass'], 6)} kg (members {_g(s['member_mass'], 6)} kg, point masses "
-        f"{_g(s['point_mass'], 6)} kg)",
+        f"{_g(s['total_mass'], 6)}{u('mass')} (members {_g(s['member_mass'], 6)}{u('mass')}, point masses "
+        f"{_g(s['point_mass'], 6)}{u('mass')})",
     )
     for m in model.members:
         sec = m.section
         table.add_row(
             f"member {show(m.name)}",
-            f"{len(m.elements)} elements, nodes {m.start}..{m.end}; EA = {_g(sec.EA)}, GA = {_g(sec.GA)}, "
-            f"EI = {_g(sec.EI)}, ρA = {_g(sec.rhoA)}, ρI = {_g(sec.rhoI)}",
+            f"{len(m.elements)} elements, nodes {m.start}..{m.end}; EA = {_g(sec.EA)}{u('force')}, "
+            f"GA = {_g(sec.GA)}{u('force')}, EI = {_g(sec.EI)}{u('bending_stiffness')}, "
+            f"ρA = {_g(sec.rhoA)}{u('mass_per_length')}, ρI = {_g(sec.rhoI)}{u('rotary_inertia_per_length')}",
         )
     supports = s["supports"]
     table.add_row(
@@ -335,10 +348,10 @@ def model_summary(model_file, estimate=None) -> Table:
         "; ".join(f"node {n}: {', '.join(d)}" for n, d in supports.items()) if supports else "none (free)",
     )
     for p in model.prescribed:
-        unit = "rad" if p.dof == "theta" else "m"
+        unit = u("angle" if p.dof == "theta" else "length")
         table.add_row(
             f"prescribed {_DOF[p.dof]} at node {p.node}",
-            f"reference + {_g(p.value, 6)} {unit} × {_tf(p.time_function)}",
+            f"reference + {_g(p.value, 6)}{unit} × {_tf(p.time_function)}",
         )
     for k, (n1, n2) in enumerate(model.hinges):  # named as the results name them (info["hinges"])
         table.add_row(
@@ -350,33 +363,40 @@ def model_summary(model_file, estimate=None) -> Table:
         to = "to the ground" if sp.other is None else f"to node {sp.other}"
         table.add_row(
             f"spring at node {sp.node}",
-            f"on {_DOF[sp.dof]}, k = {_g(sp.stiffness, 6)} {_SPRING_UNIT[sp.dof]}, {to}",
+            f"on {_DOF[sp.dof]}, k = {_g(sp.stiffness, 6)}{u(_SPRING_QUANTITY[sp.dof])}, {to}",
         )
     pm = model.point_mass_table
     for n in np.flatnonzero(pm.any(axis=1)):
-        table.add_row(f"point mass at node {n}", f"m = {_g(pm[n, 0], 6)} kg, J = {_g(pm[n, 1], 6)} kg m²")
+        table.add_row(
+            f"point mass at node {n}",
+            f"m = {_g(pm[n, 0], 6)}{u('mass')}, J = {_g(pm[n, 1], 6)}{u('rotary_inertia')}",
+        )
     if s["point_mass_nodes"]:
         k = s["point_mass_nodes"]
-        table.add_row("point masses", f"{_g(s['point_mass'], 6)} kg at {k} node{'s' if k != 1 else ''}")
+        table.add_row(
+            "point masses", f"{_g(s['point_mass'], 6)}{u('mass')} at {k} node{'s' if k != 1 else ''}"
+        )
     gx, gy = model.gravity
-    table.add_row("gravity", f"g = ({_g(gx, 6)}, {_g(gy, 6)}) m/s²" if gx or gy else "none")
+    table.add_row("gravity", f"g = ({_g(gx, 6)}, {_g(gy, 6)}){u('acceleration')}" if gx or gy else "none")
     for load in model.loads:
         fx, fy, mz = load.components
         table.add_row(
             f"load at node {load.node}",
-            f"F = ({_g(fx, 6)}, {_g(fy, 6)}) N, M = {_g(mz, 6)} N m × {_tf(load.time_function)}",
+            f"F = ({_g(fx, 6)}, {_g(fy, 6)}){u('force')}, M = {_g(mz, 6)}{u('moment')} × "
+            f"{_tf(load.time_function)}",
         )
     for load in model.follower_loads:
         fx, fy = load.components
         table.add_row(
             f"follower load at node {load.node}",
-            f"F₀ = ({_g(fx, 6)}, {_g(fy, 6)}) N, turning with the section × {_tf(load.time_function)}",
+            f"F₀ = ({_g(fx, 6)}, {_g(fy, 6)}){u('force')}, turning with the section × "
+            f"{_tf(load.time_function)}",
         )
     for load in model.distributed_loads:
         qx, qy = load.components
         table.add_row(
             f"distributed load on {show(load.member)}",
-            f"q = ({_g(qx, 6)}, {_g(qy, 6)}) N/m × {_tf(load.time_function)}",
+            f"q = ({_g(qx, 6)}, {_g(qy, 6)}){u('line_load')} × {_tf(load.time_function)}",
         )
     if not (model.loads or model.follower_loads or model.distributed_loads):
         table.add_row("loads", "none")
@@ -390,7 +410,8 @@ def model_summary(model_file, estimate=None) -> Table:
             break
         label = f"node {nodes[0]}" if len(nodes) == 1 else f"nodes {_node_ranges(nodes)}"
         table.add_row(
-            f"initial velocity at {label}", f"v = ({_g(vx, 6)}, {_g(vy, 6)}) m/s, ω = {_g(w, 6)} rad/s"
+            f"initial velocity at {label}",
+            f"v = ({_g(vx, 6)}, {_g(vy, 6)}){u('velocity')}, ω = {_g(w, 6)}{u('angular_velocity')}",
         )
     if not groups:
         table.add_row("initial velocities", "none (at rest)")
@@ -400,7 +421,7 @@ def model_summary(model_file, estimate=None) -> Table:
             "analysis",
             f"dynamic, {a.integrator}"
             + (f" ({params})" if params else "")
-            + f", dt = {a.dt:g} s, t_end = {a.t_end:g} s, save every {a.save_every}",
+            + f", dt = {a.dt:g}{u('time')}, t_end = {a.t_end:g}{u('time')}, save every {a.save_every}",
         )
     elif a.kind == "static-arclength":
         p = a.path

@@ -52,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
     """Run the subcommand; returns the exit code (0 done, 1 the static solve failed, 2 bad input)."""
     from reissner.analysis.modal import modal_analysis, modes_to_dataset, plot_modes, write_modes_csv
     from reissner.io.modelfile import load_model
+    from reissner.io.results_schema import quantity_units
     from reissner.solvers.newton import NewtonFailure
 
     try:
@@ -84,7 +85,9 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_plots:
         paths.append(plot_modes(result, mf.model, out / "modes.png", unit_system=units))
     print(f"{mf.model.name}: {result.count} modes about the {result.about} configuration")
-    print(f"{'mode':>4}  {'omega (rad/s)':>16}  {'f (Hz)':>16}")
+    timed = quantity_units("time", units) is not None  # "consistent" names no time unit
+    heads = ("omega (rad/s)", "f (Hz)") if timed else ("omega (rad/time)", "f (1/time)")
+    print(f"{'mode':>4}  {heads[0]:>16}  {heads[1]:>16}")
     for k in range(result.count):
         print(f"{k + 1:>4}  {result.omega[k]:>16.9g}  {result.frequency[k]:>16.9g}")
     for p in paths:
