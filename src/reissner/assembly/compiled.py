@@ -485,7 +485,7 @@ def add_beams_u(
     ``kscale · (∂f/∂q_b + s ∂f/∂q_a) + mass_coeff · M`` added to the band storage w.ab; stress, dstrain
     [n_rows, 3] the element outputs (rows of the linear elements, then the higher-order Gauss points' rows
     of :func:`add_lagrange_beams_u`)."""
-    edofs, emass, props, eband, mblk = m.edofs, m.emass, m.props, m.eband, m.mblk  # read once: kernel_args
+    edofs, props, eband, mblk = m.edofs, m.props, m.eband, m.mblk  # read once: kernel_args
     kv = 2 * m.band[0]
     ab = w.ab
     xa, xb, fe, Ke = w.r6[0], w.r6[1], w.r6[2], w.Ke
@@ -519,7 +519,7 @@ def add_beams_u(
                 inertia[g0] += mblk[e, c, 0] * d0 + mblk[e, c, 1] * d1
                 inertia[g1] += mblk[e, c, 2] * d0 + mblk[e, c, 3] * d1
         if need:
-            add_element_matrix(eband, emass, kv, ab, e, Ke, kscale, mass_coeff)
+            add_element_matrix(eband, mblk, kv, ab, e, Ke, kscale, mass_coeff)
     higher_order_beams_u(
         m,
         w,
@@ -605,18 +605,24 @@ def add_lagrange_beams_u(
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def add_element_matrix(eband, emass, kv, ab, e, Ke, kscale, mass_coeff):  # pragma: no cover
+def add_element_matrix(eband, mblk, kv, ab, e, Ke, kscale, mass_coeff):  # pragma: no cover
     """``kscale · Ke[0] + mass_coeff · M_e`` of linear element e (6 × 6, band rows eband[e], −1 constrained)
-    into the band storage ab (A[i, j] at ab[j, kv + i − j], kv = 2b). Array arguments, not the model: the
-    caller reads them once outside its element loop (solvers.kernel_args)."""
+    into the band storage ab (A[i, j] at ab[j, kv + i − j], kv = 2b), the mass from its nonzero 2 × 2 blocks
+    mblk[e] (:func:`_element_tables`; the entries between different dof kinds are zero, and leaving their
+    + 0.0 out changes no bit). Array arguments, not the model: the caller reads them once outside its
+    element loop (solvers.kernel_args)."""
     for b in range(6):
         col = eband[e, b]
         if col < 0:
             continue
+        cb, jb = b % 3, b // 3
         for a in range(6):
             row = eband[e, a]
             if row >= 0:
-                ab[col, kv + row - col] += kscale * Ke[0, a, b] + mass_coeff * emass[e, a, b]
+                v = kscale * Ke[0, a, b]
+                if a % 3 == cb:
+                    v += mass_coeff * mblk[e, cb, 2 * (a // 3) + jb]
+                ab[col, kv + row - col] += v
 
 
 @njit(cache=True, error_model="numpy", inline="always")

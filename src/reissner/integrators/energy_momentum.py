@@ -101,7 +101,8 @@ def evaluate_em(m, w, s, c, need):  # pragma: no cover
         fabs[g] = 0.0
     if need:
         begin_matrix(m, w.ab, c2)
-    edofs, emass, props, eband, kv = m.edofs, m.emass, m.props, m.eband, 2 * m.band[0]
+    edofs, emass, props, eband, mblk = m.edofs, m.emass, m.props, m.eband, m.mblk
+    kv = 2 * m.band[0]
     ab = w.ab
     qe, xe, fe, Ke = w.r6[0], w.r6[1], w.r6[2], w.Ke
     stress = w.el[STRESS]
@@ -125,7 +126,7 @@ def evaluate_em(m, w, s, c, need):  # pragma: no cover
                 t += emass[e, a, b] * xe[0, b]
             inertia[g] += t
         if need:
-            add_element_matrix(eband, emass, kv, ab, e, Ke, 1.0, c2)
+            add_element_matrix(eband, mblk, kv, ab, e, Ke, 1.0, c2)
     if m.sdofs.shape[0] > 0:  # the springs' force into a scratch row, for its absolute values
         fs = w.v[DV2]
         for g in range(nd):
