@@ -34,7 +34,7 @@ from reissner.analysis.static import OnStep, StaticResult, StaticStep
 from reissner.assembly.assembler import Assembly
 from reissner.model._validate import check_finite, check_int, check_positive
 from reissner.model.model import DOF_NAMES, Model
-from reissner.solvers.newton import ROUND, NewtonFailure, NewtonOptions
+from reissner.solvers.newton import ROUND, NewtonFailure, NewtonOptions, converged
 
 __all__ = ["PathResult", "solve_arclength", "solve_displacement_control", "plot_path"]
 
@@ -195,7 +195,7 @@ class _Path:
             history.append(res)
             if not np.isfinite(res):
                 raise NewtonFailure(f"residual is not finite at iteration {it}", _info(history, it))
-            if res <= max(opt.rtol * scale, self.floor) and it > 0:
+            if it > 0 and converged(res, opt.rtol * scale, self.floor, it, 0.0, 0.0):  # λ needs a correction
                 return x, lam, it
             if it == opt.max_iterations:
                 break

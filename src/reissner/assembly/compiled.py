@@ -551,13 +551,13 @@ def add_lagrange_beams_u(
     values of its terms, as :func:`force_terms` takes them, to fabs), M dv to inertia (if inert), the
     tangent and mass to the band storage (if need); the Gauss points' outputs in their rows of stress,
     dstrain. w.Kb[0] holds the element tangent."""
-    hd, hm, hg, band_of = m.hdofs, m.hmass, m.hgauss, m.band_of
+    hd, hm, hg, band_of, q0 = m.hdofs, m.hmass, m.hgauss, m.band_of, m.q0  # read once: kernel_args
     ab = w.ab
     Ke = w.Kb[0]
     kv = 2 * m.band[0]
     dw = abs(wa) + abs(wb)
     for e in range(hd.shape[0]):
-        lagrange_kernel_u(m.hgauss, hd, e, m.q0, u, du, wa, wb, alpha, s, need, fint, Ke, stress, dstrain)
+        lagrange_kernel_u(hg, hd, e, q0, u, du, wa, wb, alpha, s, need, fint, Ke, stress, dstrain)
         n = hd[e, 12] + 1
         nd = 3 * n
         # the element's force terms: its stiffest Gauss point's (EA + GA), EI over the node spacing
@@ -579,7 +579,7 @@ def add_lagrange_beams_u(
                 abs(u[ix] + wa * du[ix]) + abs(u[iy] + wa * du[iy]) + dw * (abs(du[ix]) + abs(du[iy])),
             )
             th = max(th, abs(u[it] + wa * du[it]) + dw * abs(du[it]))
-            span = max(span, abs(m.q0[ix] - m.q0[hd[e, 0]]) + abs(m.q0[iy] - m.q0[hd[e, 1]]))
+            span = max(span, abs(q0[ix] - q0[hd[e, 0]]) + abs(q0[iy] - q0[hd[e, 1]]))
         h = span / (n - 1)  # node spacing
         st = k * (2.0 * ra / h + th)
         sr = kr * th / h + 0.5 * span * st

@@ -29,6 +29,8 @@ from numba import njit
 
 from reissner.solvers.banded import gbtrf, gbtrs
 from reissner.solvers.newton import NewtonFailure, NewtonInfo, NewtonOptions, not_converged
+from reissner.solvers.newton import converged as _converged_rule
+from reissner.solvers.newton import rate_predicts as _rate_predicts
 
 __all__ = ["Work", "make_work", "newton", "raise_for_status", "CONTROL"]
 
@@ -107,18 +109,15 @@ def make_work(nx: int, kl: int, nd: int, ne: int, max_iterations: int) -> Work:
     )
 
 
+#: the convergence test and Newton's rate prediction, the rules of :mod:`reissner.solvers.newton`
+converged = njit(cache=True, inline="always")(_converged_rule)
+rate_predicts = njit(cache=True, inline="always")(_rate_predicts)
+
+
 @njit(cache=True, inline="always")
 def predicted_converged(hist, nh, target):  # pragma: no cover
-    """Whether the residual after the coming correction is expected far below ``target``, from the last
-    two residual norms under Newton's quadratic rate (r₊ ≈ r³/r₋²). The evaluation after such a correction
-    skips the matrix (≈ 60 % of an element pass at N ≥ 1 000) and is repeated with it if the guess
-    fails; the iterates are the same either way."""
-    if nh < 2:
-        return False
-    r, r_prev = hist[nh - 1], hist[nh - 2]
-    if not (r_prev > 0.0) or r >= r_prev:
-        return False
-    return r * (r / r_prev) ** 2 <= 1e-2 * target
+    """:func:`~reissner.solvers.newton.rate_predicts` from the last two residual norms of hist[:nh]."""
+    return nh >= 2 and rate_predicts(hist[nh - 1], hist[nh - 2], target)
 
 
 @njit(cache=True, inline="always")
@@ -131,15 +130,6 @@ def chord_converges(r, r_prev, target):  # pragma: no cover
     if not (r_prev > 0.0) or r >= r_prev:
         return False
     return r * (r / r_prev) <= 1e-2 * target
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def converged(res, target, floor, it, energy, energy_tol):  # pragma: no cover
-    """The convergence test of a residual norm ``res`` (N) at iteration ``it``: ``res ≤ max(target,
-    floor)`` with the round-off ``floor`` counted only after a correction (the linear solve resolves a
-    load below it), and, for a scheme with an energy identity, the step's energy error ``energy`` (J)
-    within ``energy_tol`` (a scheme without one passes 0, 0)."""
-    return res <= max(target, floor if it > 0 else 0.0) and energy <= energy_tol
 
 
 @njit(cache=True, error_model="numpy", inline="always")

@@ -132,11 +132,29 @@ def round_off(fun) -> tuple[float, float, float]:
     return getattr(fun, "round_off", (0.0, 0.0, 0.0))
 
 
-def _converged(res: float, target: float, it: int, fun) -> bool:
-    """:func:`reissner.solvers.compiled_newton.converged` for the latest evaluation of ``fun``."""
-    floor, energy, energy_tol = round_off(fun)
-    # the floor only after a correction: the linear solve resolves a load below it
+def converged(res: float, target: float, floor: float, it: int, energy: float, energy_tol: float) -> bool:
+    """The convergence test of a residual norm ``res`` (N) at iteration ``it``: ``res ≤ max(target,
+    floor)`` with the round-off ``floor`` counted only after a correction (the linear solve resolves a
+    load below it), and, for a scheme with an energy identity, the step's energy error ``energy`` (J)
+    within ``energy_tol`` (a scheme without one passes 0, 0). The one rule of both Newtons: the compiled
+    one jits it (:mod:`reissner.solvers.compiled_newton`)."""
     return res <= max(target, floor if it > 0 else 0.0) and energy <= energy_tol
+
+
+def rate_predicts(r: float, r_prev: float, target: float) -> bool:
+    """Whether the residual after the correction from norm ``r`` (the one before it ``r_prev``) is expected
+    far below ``target`` under Newton's quadratic rate, r₊ ≈ r³/r₋²: then its evaluation skips the matrix
+    (≈ 60 % of an element pass at N ≥ 1 000), and is repeated with it if the guess fails. Shared by both
+    Newtons, as :func:`converged`."""
+    if not (r_prev > 0.0) or r >= r_prev:
+        return False
+    return r * (r / r_prev) ** 2 <= 1e-2 * target
+
+
+def _converged(res: float, target: float, it: int, fun) -> bool:
+    """:func:`converged` for the latest evaluation of ``fun``."""
+    floor, energy, energy_tol = round_off(fun)
+    return converged(res, target, floor, it, energy, energy_tol)
 
 
 def newton_solve(
@@ -190,16 +208,8 @@ def newton_solve(
 
 
 def _predicted_converged(residuals: list[float], target: float) -> bool:
-    """Whether the residual after the latest correction is expected far below ``target`` (Newton's
-    quadratic rate from the last two norms, r₊ ≈ r³/r₋²): then its evaluation skips the matrix. The same
-    rule as :func:`reissner.solvers.compiled_newton.predicted_converged`; a wrong guess costs one more
-    evaluation."""
-    if len(residuals) < 2:
-        return False
-    r, r_prev = residuals[-1], residuals[-2]
-    if not r_prev > 0.0 or r >= r_prev:
-        return False
-    return r * (r / r_prev) ** 2 <= 1e-2 * target
+    """:func:`rate_predicts` from the last two norms of ``residuals``."""
+    return len(residuals) >= 2 and rate_predicts(residuals[-1], residuals[-2], target)
 
 
 def not_converged(options: NewtonOptions, info: NewtonInfo) -> NewtonFailure:
